@@ -1,0 +1,87 @@
+"""`courtnav synth ...`: render synthetic broadcast matches and labelled hit clips."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+from courtnav.errors import UserError
+
+app = typer.Typer(
+    help="Render synthetic broadcast matches (video, audio, exact ground truth).",
+    no_args_is_help=True,
+)
+
+
+def _progress() -> Progress:
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeRemainingColumn(),
+        transient=True,
+    )
+
+
+@app.command("match")
+def match(
+    out: Path = typer.Option(..., "--out", help="Directory to write the match into."),
+    minutes: float = typer.Option(2.0, help="Length of the broadcast in minutes."),
+    seed: int = typer.Option(0, help="Seed: the same seed gives the same match."),
+    style: str = typer.Option("olympic_blue", help="Court style (see --list-styles)."),
+    size: str = typer.Option("1280x720", help="Frame size WxH, 640x360 to 1920x1080."),
+    fps: float = typer.Option(25.0, help="Frame rate: 25, 30 or 50."),
+    as_json: bool = typer.Option(False, "--json", help="Print the match's meta as JSON."),
+) -> None:
+    """Write match.mp4, truth.parquet, events.parquet, points.parquet and meta.json to OUT."""
+    from courtnav.synth.writer import MatchSpec, parse_size, write_match
+
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: exists and is not a directory")
+    try:
+        width, height = parse_size(size)
+        spec = MatchSpec(
+            duration_s=minutes * 60.0, seed=seed, style=style, width=width, height=height, fps=fps
+        )
+    except ValueError as exc:
+        raise UserError(str(exc)) from exc
+    with _progress() as bar:
+        task = bar.add_task(f"rendering {out}", total=None)
+
+        def tick(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        meta = write_match(out, spec, progress=tick)
+    if as_json:
+        typer.echo(json.dumps(meta))
+    else:
+        fractions = ", ".join(f"{k} {v:.0%}" for k, v in sorted(meta["scene_fraction"].items()))
+        typer.echo(
+            f"wrote {out}: {meta['n_frames']} frames, {meta['n_points']} points, "
+            f"{meta['n_hits']} hits; scenes: {fractions}"
+        )
+
+
+@app.command("hits")
+def hits(
+    out: Path = typer.Option(..., "--out", help="Directory for the WAV clips and labels.csv."),
+    n_hits: int = typer.Option(600, min=1, help="Number of hit clips."),
+    n_non_hits: int = typer.Option(1200, min=1, help="Number of non-hit clips."),
+    seed: int = typer.Option(0, help="Seed."),
+    as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
+) -> None:
+    """Write labelled audio clips (hits and non-hits) for training the hit detector."""
+    from courtnav.synth.audio import write_hit_clips
+
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: exists and is not a directory")
+    path = write_hit_clips(out, n_hits, n_non_hits, seed)
+    summary = {"out": str(out), "labels": str(path), "hits": n_hits, "non_hits": n_non_hits}
+    typer.echo(
+        json.dumps(summary)
+        if as_json
+        else f"wrote {n_hits} hit and {n_non_hits} non-hit clips to {out} ({path.name})"
+    )
