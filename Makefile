@@ -21,12 +21,12 @@ demo: env
 # pytest exits 5 when it collects no test; that must fail, and it does here since make
 # passes any non-zero code through.
 test: env
-	$(BIN)/ruff check src tests bench
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
 lint: env
-	$(BIN)/ruff check src tests bench
-	$(BIN)/ruff format --check src tests bench
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 clean:
 	rm -rf $(VENV) demo-out .pytest_cache
