@@ -76,6 +76,7 @@ from courtnav.geometry import (
 )
 
 __all__ = [
+    "CourtStage",
     "FAILURE_REASONS",
     "CourtConfig",
     "KeypointModel",
@@ -1650,3 +1651,36 @@ def draw_court(
                 q = tuple(int(round(x)) for x in p)
                 cv2.drawMarker(img, q, (0, 255, 0), cv2.MARKER_CROSS, 10, 1)
     return img
+
+
+class CourtStage:
+    """The court tracker as a pipeline frame stage: writes each frame's ``H`` and ``k1``.
+
+    ``H`` maps the court to the undistorted image (9 floats, row-major), or stays None where
+    no court was found; ``stats`` are the tracker's counts plus ``no_court``.
+    """
+
+    name = "court"
+
+    def __init__(
+        self, config: CourtConfig | None = None, keypoint_model: KeypointModel | None = None
+    ) -> None:
+        self.tracker = CourtTracker(config, keypoint_model)
+        self._no_court = 0
+
+    @property
+    def stats(self) -> dict:
+        out = self.tracker.stats.as_dict()
+        out["no_court"] = self._no_court
+        return out
+
+    def update(self, frame_index: int, t: float, bgr: NDArray, row: dict) -> None:
+        fit = self.tracker.update(frame_index, bgr)
+        if fit is None:
+            self._no_court += 1
+            return
+        row["H"] = np.asarray(fit.H, dtype=np.float64).reshape(-1).tolist()
+        row["k1"] = float(fit.k1)
+
+    def finish(self, tracks):
+        return tracks
