@@ -29,9 +29,11 @@ from courtnav.physics.wheelchair import WheelchairLimits, wheelchair_step, wrap_
 
 __all__ = [
     "ARRIVE_TOLERANCE",
+    "EDGE_MARGIN",
     "HIT_RADIUS",
     "Intercept",
     "PlayerParams",
+    "allowed_area",
     "drive_step",
     "facing_heading",
     "home_position",

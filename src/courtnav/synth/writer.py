@@ -96,7 +96,7 @@ def state_at(script: MatchScript, t: float) -> FrameState:
         ball_velocity=lerp(script.ball_velocity),
         players=players,
         swing=lerp(script.swing),
-        handedness=np.array([p.handedness for p in script.players], dtype=np.float64),
+        handedness=np.array([p.handedness for p in script.players_at(t)], dtype=np.float64),
         score_text=str(script.score_text[i0]),
     )
 
