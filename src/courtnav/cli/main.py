@@ -9,6 +9,7 @@ import typer
 from courtnav import __version__
 from courtnav.cli import synth
 from courtnav.cli.demo import demo
+from courtnav.cli.extract import extract
 from courtnav.cli.review import review
 from courtnav.errors import UserError
 
@@ -40,6 +41,7 @@ app.command(
     help="Launch a few balls and let the chair chase each one; print a table, save a plot."
 )(demo)
 app.add_typer(synth.app, name="synth")
+app.command(help="Extract episodes from broadcast videos into a dataset (resumable).")(extract)
 app.command(help="List flagged episodes of a dataset and record accept/reject decisions.")(review)
 
 
