@@ -11,6 +11,7 @@ from courtnav.cli import synth
 from courtnav.cli.demo import demo
 from courtnav.cli.extract import extract
 from courtnav.cli.review import review
+from courtnav.cli.train import train
 from courtnav.errors import UserError
 
 app = typer.Typer(
@@ -42,6 +43,7 @@ app.command(
 )(demo)
 app.add_typer(synth.app, name="synth")
 app.command(help="Extract episodes from broadcast videos into a dataset (resumable).")(extract)
+app.command(help="Train an image-space planner (diffusion, ACT, FCR, AE+FCR) on a dataset.")(train)
 app.command(help="List flagged episodes of a dataset and record accept/reject decisions.")(review)
 
 

@@ -4,6 +4,7 @@
 - :mod:`.dataset`: ``DatasetWriter`` (per-video parts, resumable, ``finalise``),
   ``load_dataset`` (validated, ``"automatic"`` or ``"semi"``), ``Manifest``, ``SourceInfo``.
 - :mod:`.review`: ``review.json`` decisions (accepted / rejected) and episode status.
+- :mod:`.windows`: learning windows (32 ball steps, 18 chair steps), split, normalisation.
 """
 
 from courtnav.data.dataset import (
@@ -41,8 +42,26 @@ from courtnav.data.schema import (
     read_table,
     to_table,
 )
+from courtnav.data.windows import (
+    ACTIONS,
+    CONDITIONS,
+    Normalizer,
+    WindowConfig,
+    WindowNormalizer,
+    WindowSet,
+    make_windows,
+    split_by_episode,
+)
 
 __all__ = [
+    "ACTIONS",
+    "CONDITIONS",
+    "Normalizer",
+    "WindowConfig",
+    "WindowNormalizer",
+    "WindowSet",
+    "make_windows",
+    "split_by_episode",
     "DECISIONS",
     "EPISODES",
     "EPISODE_COLUMNS",
