@@ -7,7 +7,7 @@ import sys
 import typer
 
 from courtnav import __version__
-from courtnav.cli import synth
+from courtnav.cli import benchmark, synth
 from courtnav.cli.demo import demo
 from courtnav.cli.extract import extract
 from courtnav.cli.review import review
@@ -42,6 +42,7 @@ app.command(
     help="Launch a few balls and let the chair chase each one; print a table, save a plot."
 )(demo)
 app.add_typer(synth.app, name="synth")
+app.add_typer(benchmark.app, name="benchmark")
 app.command(help="Extract episodes from broadcast videos into a dataset (resumable).")(extract)
 app.command(help="Train an image-space planner (diffusion, ACT, FCR, AE+FCR) on a dataset.")(train)
 app.command(help="List flagged episodes of a dataset and record accept/reject decisions.")(review)

@@ -6,45 +6,62 @@ cluster that is match play is kept. The main camera returns to nearly the same v
 a broadcast, so its frames pile up into one dense mode, while close-ups, crowd shots, graphics
 and replays from other angles are each a different picture.
 
-Per frame (:func:`preprocess`, streaming, about a millisecond at 1280x720): the frame is
-area-resized to ``line_width`` pixels across and turned grey. At that size a *court-line test*
-looks for the painted court: pixels brighter than both neighbours ``2`` pixels to either side
-(a line thinner than 4 pixels), ``cv2.HoughLinesP`` on them, and four numbers kept: the
-long near-horizontal lines (baselines, service lines), the long lines falling to the right
-and rising to the right (the two sidelines seen from behind the court), and whether a falling
-line on the left and a rising line on the right meet *above* both, i.e. converge as a court's
-sidelines do in perspective. A frame is *court-like* when it has a horizontal line and such a
-converging pair. The grey frame is then area-resized to ``width x height`` (64x36), blurred
-with ``blur_sigma`` and its intensity stretched so that its ``rescale_percentiles`` map to 0
-and 1 (clipped), which makes the clustering blind to exposure changes. The feature vector is
-the ``width * height`` pixels followed by the four line numbers: ``feature_dim`` float32.
+Per frame (:func:`preprocess`, streaming, 1.2-1.6 ms of CPU at 1280x720 measured on a busy
+machine): the frame is
+turned grey and area-averaged to ``line_width`` pixels across. At that size a *court-line
+test* looks for the painted court: pixels brighter by ``line_threshold`` than both pixels 2
+to either side (a line thinner than 4 pixels: wide bright things fail), ``cv2.HoughLinesP``
+on them, and four numbers kept: the long near-horizontal segments (baselines, service lines),
+the long segments leaning like "/" and like "\\" at 30-80 degrees (the left and right
+sidelines seen from behind the court), and a 0/1 *trapezoid* flag: a "/" segment on the left
+and a "\\" one on the right that, extended, meet above both (converging in perspective), with a
+horizontal segment between them below that apex. A frame with the flag is *court-like*. The
+grey frame is then area-resized to ``width x height`` (64x36), blurred with ``blur_sigma``,
+and its intensity stretched so that its ``rescale_percentiles`` map to 0 and 1 (clipped),
+which makes the clustering blind to exposure. The feature vector is the ``width * height``
+pixels followed by the four line numbers: ``feature_dim`` float32 (2308; 1.7 GB for two
+hours at 25 fps).
 
 Per video (:func:`fit_predict`):
 
 1. **Sample and reduce.** At most ``sample_size`` frames, evenly spaced in time, are the fit
    sample; PCA to ``pca_components`` dimensions is fitted on it (Mean Shift's bin seeding and
    neighbour searches break down in 2304 dimensions) and applied to every frame.
-2. **Bandwidth.** Distances are measured as the RMS grey difference per pixel (0..1), so a
-   bandwidth means the same at every frame size. Unless ``bandwidth`` is given, it is
-   ``estimate_bandwidth(quantile=bandwidth_quantile)`` on the sample, clipped to
-   ``[min_bandwidth, max_bandwidth]``: the floor keeps a video that is all match play (whose
-   frames differ by only 0.01-0.14 RMS as the camera pans and zooms) in one cluster, the
-   ceiling keeps shots of other kinds (0.3-0.6 RMS from the main view) out of it.
+2. **Bandwidth.** Distances are RMS grey differences per pixel (0..1, in the PCA space), so a
+   bandwidth means the same at every frame size. Unless ``bandwidth`` is given it is
+   ``estimate_bandwidth(quantile=bandwidth_quantile)`` on the sample (0.1: about the spread
+   within one shot), clipped to ``[min_bandwidth, max_bandwidth]`` = [0.15, 0.2]: the floor
+   keeps a video that is all match play (its frames differ by 0.01-0.14 RMS as the camera
+   pans and zooms) in one cluster; the ceiling keeps the kernel well inside the gap to other
+   shots (0.3-0.6 RMS from the main view), which a larger estimate (a broadcast with little
+   match play and varied cutaways) would bridge, merging everything into one cluster.
 3. **Mean Shift** (scikit-learn, flat kernel, bin seeding) on the sample gives the modes;
-   every frame is given the nearest mode, or -1 (an orphan, in no cluster) when that is more
+   every frame gets the nearest mode, or -1 (an orphan, in no cluster) when that is more
    than ``orphan_factor`` bandwidths away, as a shot that the sample missed would be.
 4. **Which cluster is match play.** A cluster is a *candidate* when at least
    ``court_fraction`` of its frames are court-like. The match-play cluster is the candidate
    with the most frames in *long runs* (consecutive frames of the cluster lasting at least
-   ``min_segment_s``): the main camera stays on air for whole points, while other court views
-   (replays) are brief and scattered over several angles. Every other candidate whose mode is
-   within ``merge_factor`` bandwidths of the chosen mode is the same camera (a panned or
-   zoomed view of the court that Mean Shift split off) and is kept too. Without a candidate
-   nothing is kept: a video with no court in it has no match play.
+   ``min_segment_s``): the main camera stays on air for whole points and keeps returning to
+   the same view, while other court views (replays) are brief and spread over several
+   angles. A candidate the main camera *pans into without a cut* is the same shot that Mean
+   Shift split off and is kept too: where the sequence passes between it and a kept
+   cluster, at least half the passages change by under ``cut_change`` RMS between two
+   court-like frames (a cut, or a replay wipe hiding one, does not). Within the kept
+   clusters, a run of frames (one cluster, no cut inside: no change over ``cut_change``)
+   whose median distance to its mode exceeds
+   max(``run_spread_factor`` x the cluster's median distance, ``min_run_radius``) is
+   dropped: the main camera's shots are centred on its mode even while it pans, while
+   another camera on a similar picture (a reverse-angle replay: a court is symmetric) sits
+   to one side of it for a whole shot. Without a candidate nothing is kept: a video with no
+   court in it has no match play.
 5. **Segments.** On the per-frame keep/drop sequence, any run shorter than ``min_run_s``
    takes the label of its neighbours (shortest runs first, so flicker across a dissolve or a
    wipe goes away); then match-play segments shorter than ``min_segment_s`` are dropped unless
    they are the whole video. Segments are ``(start, end)`` frame ranges, end exclusive.
+
+Limits: a replay shown from the main camera itself (slow motion of the same view) is kept; a
+video whose only court view is another camera's (a replay from behind the far baseline) keeps
+that view.
 
 What the filter relies on is broadcast grammar, not the renderer's colours: one main camera
 on air in long stretches, and a painted court (thin bright converging lines) in its view.
@@ -60,16 +77,18 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.cluster import MeanShift, estimate_bandwidth
 from sklearn.decomposition import PCA
+from threadpoolctl import threadpool_limits
 
-N_LINE_FEATURES = 4  # horizontal lines, falling lines, rising lines, trapezoid (0/1)
+N_LINE_FEATURES = 4  # horizontal lines, "/" lines, "\\" lines, trapezoid (0/1)
 _LINE_TAU = 2  # px at line_width: a court line is brighter than the pixels 2 px either side
 _HORIZONTAL_DEG = 8.0  # |angle| below this: a baseline or service line
 _SLANT_DEG = (30.0, 80.0)  # |angle| in this range: a sideline in perspective
 _CHUNK = 8192  # frames per block when projecting and assigning, to bound temporary memory
 
 
-def _number(owner: str, name: str, value, lo: float, hi: float = math.inf,
-            lo_open: bool = False) -> None:
+def _number(
+    owner: str, name: str, value, lo: float, hi: float = math.inf, lo_open: bool = False
+) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
     if value < lo or (lo_open and value == lo) or value > hi:
@@ -89,30 +108,40 @@ class MatchplayConfig:
     line_width: int = 160  # working width of the court-line test
     line_threshold: float = 8.0  # grey levels a line pixel beats both neighbours by
     line_min_length: float = 0.15  # shortest Hough segment, share of line_width
-    line_votes: int = 15
-    line_max_gap: int = 4
-    sample_size: int = 2000
+    line_votes: int = 15  # Hough accumulator threshold
+    line_max_gap: int = 4  # px: dashed-looking lines of a low-contrast court still join
+    sample_size: int = 2000  # frames Mean Shift and PCA are fitted on
     pca_components: int = 16
-    bandwidth: float | None = None
-    bandwidth_quantile: float = 0.3
+    bandwidth: float | None = None  # None: the estimate, clipped (module docstring, step 2)
+    bandwidth_quantile: float = 0.1
     min_bandwidth: float = 0.15
-    max_bandwidth: float = 0.3
-    orphan_factor: float = 1.5
-    cut_change: float = 0.05  # RMS change between consecutive frames below which no cut is
-    court_fraction: float = 0.5
+    max_bandwidth: float = 0.2
+    orphan_factor: float = 1.5  # bandwidths from the nearest mode beyond which: no cluster
+    cut_change: float = 0.05  # consecutive frames changing less than this: no cut between
+    run_spread_factor: float = 2.0  # off-centre runs (step 4), in cluster spreads
+    min_run_radius: float = 0.1
+    court_fraction: float = 0.5  # share of court-like frames that makes a candidate cluster
     min_run_s: float = 0.5
     min_segment_s: float = 2.0
 
     def __post_init__(self) -> None:
         own = "MatchplayConfig"
-        for name in ("width", "height", "line_width", "line_votes", "line_max_gap",
-                     "sample_size", "pca_components"):
+        for name in (
+            "width",
+            "height",
+            "line_width",
+            "line_votes",
+            "line_max_gap",
+            "sample_size",
+            "pca_components",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{own}.{name} must be an integer, got {value!r}")
         if self.width < 8 or self.height < 8:
-            raise ValueError(f"{own}: the small frame must be at least 8x8, "
-                             f"got {self.width}x{self.height}")
+            raise ValueError(
+                f"{own}: the small frame must be at least 8x8, got {self.width}x{self.height}"
+            )
         if self.line_width < 32:
             raise ValueError(f"{own}.line_width must be >= 32, got {self.line_width}")
         if self.line_votes < 1 or self.line_max_gap < 0:
@@ -136,6 +165,8 @@ class MatchplayConfig:
         _number(own, "max_bandwidth", self.max_bandwidth, self.min_bandwidth, 1.0)
         _number(own, "orphan_factor", self.orphan_factor, 1.0)
         _number(own, "cut_change", self.cut_change, 0.0, 1.0)
+        _number(own, "run_spread_factor", self.run_spread_factor, 1.0)
+        _number(own, "min_run_radius", self.min_run_radius, 0.0, 1.0)
         _number(own, "court_fraction", self.court_fraction, 0.0, 1.0, lo_open=True)
         _number(own, "min_run_s", self.min_run_s, 0.0)
         _number(own, "min_segment_s", self.min_segment_s, 0.0)
@@ -168,7 +199,7 @@ def _check_bgr(bgr) -> NDArray[np.uint8]:
 
 def court_lines(grey: NDArray[np.uint8], config: MatchplayConfig | None = None) -> NDArray:
     """The court-line numbers of a grey frame (H, W) uint8 at the working size: (4,) float32
-    = (horizontal lines, falling lines, rising lines, trapezoid found 0/1)."""
+    = (horizontal lines, "/" lines, "\\" lines, trapezoid found 0/1)."""
     config = config or MatchplayConfig()
     g = np.asarray(grey)
     if g.ndim != 2 or g.dtype != np.uint8:
@@ -180,15 +211,25 @@ def court_lines(grey: NDArray[np.uint8], config: MatchplayConfig | None = None) 
     p = cv2.copyMakeBorder(g, tau, tau, tau, tau, cv2.BORDER_REPLICATE)
     centre = p[tau : tau + h, tau : tau + w]
     # A painted line is brighter than the surface on both sides; wide bright things are not.
-    across_u = cv2.min(cv2.subtract(centre, p[tau : tau + h, :w]),
-                       cv2.subtract(centre, p[tau : tau + h, 2 * tau :]))
-    across_v = cv2.min(cv2.subtract(centre, p[:h, tau : tau + w]),
-                       cv2.subtract(centre, p[2 * tau :, tau : tau + w]))
-    _, mask = cv2.threshold(cv2.max(across_u, across_v), float(config.line_threshold), 255,
-                            cv2.THRESH_BINARY)
-    segs = cv2.HoughLinesP(mask, 1, np.pi / 180, config.line_votes,
-                           minLineLength=max(2, round(config.line_min_length * w)),
-                           maxLineGap=config.line_max_gap)
+    across_u = cv2.min(
+        cv2.subtract(centre, p[tau : tau + h, :w]),
+        cv2.subtract(centre, p[tau : tau + h, 2 * tau :]),
+    )
+    across_v = cv2.min(
+        cv2.subtract(centre, p[:h, tau : tau + w]),
+        cv2.subtract(centre, p[2 * tau :, tau : tau + w]),
+    )
+    _, mask = cv2.threshold(
+        cv2.max(across_u, across_v), float(config.line_threshold), 255, cv2.THRESH_BINARY
+    )
+    segs = cv2.HoughLinesP(
+        mask,
+        1,
+        np.pi / 180,
+        config.line_votes,
+        minLineLength=max(2, round(config.line_min_length * w)),
+        maxLineGap=config.line_max_gap,
+    )
     out = np.zeros(N_LINE_FEATURES, dtype=np.float32)
     if segs is None:
         return out
@@ -197,16 +238,16 @@ def court_lines(grey: NDArray[np.uint8], config: MatchplayConfig | None = None) 
     angle = (np.degrees(np.arctan2(dy, dx)) + 90.0) % 180.0 - 90.0  # image v points down
     horizontal = np.abs(angle) < _HORIZONTAL_DEG
     slant = (np.abs(angle) > _SLANT_DEG[0]) & (np.abs(angle) < _SLANT_DEG[1])
-    falling = s[slant & (angle < 0)]  # left sideline: u up, v up the image
-    rising = s[slant & (angle > 0)]  # right sideline
-    out[:3] = horizontal.sum(), len(falling), len(rising)
-    out[3] = float(_trapezoid(falling, rising, s[horizontal]))
+    slash = s[slant & (angle < 0)]  # "/": up the image going right, a left sideline
+    backslash = s[slant & (angle > 0)]  # "\\": a right sideline
+    out[:3] = horizontal.sum(), len(slash), len(backslash)
+    out[3] = float(_trapezoid(slash, backslash, s[horizontal]))
     return out
 
 
 def _trapezoid(left: NDArray, right: NDArray, horizontal: NDArray) -> bool:
-    """Whether segments (K, 4), (M, 4), (N, 4) of falling, rising and horizontal lines make a
-    court in perspective: a falling line on the left and a rising one on the right that,
+    """Whether segments (K, 4), (M, 4), (N, 4) leaning "/", leaning "\\" and horizontal make a
+    court in perspective: a "/" line on the left and a "\\" one on the right that,
     extended, meet above both, with a horizontal line crossing the space between them below
     that apex (a baseline or service line between the sidelines)."""
     if len(left) == 0 or len(right) == 0 or len(horizontal) == 0:
@@ -258,8 +299,7 @@ def preprocess(bgr: NDArray[np.uint8], config: MatchplayConfig | None = None) ->
     small = cv2.resize(grey, (config.width, config.height), interpolation=cv2.INTER_AREA)
     small = small.astype(np.float32)
     if config.blur_sigma > 0:
-        small = cv2.GaussianBlur(small, (0, 0), config.blur_sigma,
-                                 borderType=cv2.BORDER_REPLICATE)
+        small = cv2.GaussianBlur(small, (0, 0), config.blur_sigma, borderType=cv2.BORDER_REPLICATE)
     lo, hi = np.percentile(small, config.rescale_percentiles)
     # A flat frame (a black slate) has no contrast to stretch: keep it flat, not noise.
     scale = 1.0 / max(float(hi - lo), 1.0)
@@ -275,13 +315,14 @@ def preprocess(bgr: NDArray[np.uint8], config: MatchplayConfig | None = None) ->
 @dataclass(frozen=True)
 class ClusterInfo:
     """One Mean Shift cluster: frames assigned, share court-like, frames in runs of at least
-    min_segment_s, median RMS change between consecutive member frames, mode distance (RMS)
-    to the match-play mode."""
+    min_segment_s, median RMS distance of its frames to its mode (spread), median RMS change
+    between consecutive member frames, mode distance (RMS) to the match-play mode."""
 
     label: int
     frames: int
     court_fraction: float
     long_run_frames: int
+    spread: float
     frame_change: float
     distance_to_matchplay: float
 
@@ -313,13 +354,25 @@ def _check_features(features, config: MatchplayConfig) -> NDArray[np.float32]:
     if x.shape[0] < 1:
         raise ValueError("features must hold at least one frame")
     if x.shape[1] != config.feature_dim:
-        raise ValueError(f"features must have D = {config.feature_dim} columns for a "
-                         f"{config.width}x{config.height} frame, got {x.shape[1]}")
+        raise ValueError(
+            f"features must have D = {config.feature_dim} columns for a "
+            f"{config.width}x{config.height} frame, got {x.shape[1]}"
+        )
     if not np.issubdtype(x.dtype, np.floating):
         raise ValueError(f"features must be floating point, got {x.dtype}")
     if not np.all(np.isfinite(x)):
         raise ValueError("features contain NaN or infinite values")
     return x.astype(np.float32, copy=False)
+
+
+def _check_fps(fps) -> None:
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, int | float | np.integer | np.floating)
+        or not math.isfinite(fps)
+        or fps <= 0
+    ):
+        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
 
 
 def _runs(values: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -334,17 +387,16 @@ def _runs(values: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     return starts, lengths, v[starts]
 
 
-def smooth_segments(keep: NDArray[np.bool_], fps: float, min_run_s: float = 0.5,
-                    min_segment_s: float = 2.0) -> NDArray[np.bool_]:
+def smooth_segments(
+    keep: NDArray[np.bool_], fps: float, min_run_s: float = 0.5, min_segment_s: float = 2.0
+) -> NDArray[np.bool_]:
     """The segment rule on a per-frame keep (F,) bool sequence (see the module docstring):
     runs shorter than min_run_s take their neighbours' label, shortest first; then kept
     segments shorter than min_segment_s are dropped unless they span the whole sequence."""
     k = np.asarray(keep)
     if k.ndim != 1 or k.dtype != np.bool_:
         raise ValueError(f"keep must be a (F,) bool array, got {k.shape} {k.dtype}")
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or not math.isfinite(fps) \
-            or fps <= 0:
-        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+    _check_fps(fps)
     k = k.copy()
     min_run = round(min_run_s * fps)
     while True:
@@ -375,8 +427,16 @@ def _project(x: NDArray, pca: PCA | None, n_pixels: int) -> NDArray[np.float64]:
     pixels = x[:, :n_pixels]
     if pca is None:
         return np.zeros((len(x), 1))
-    return np.concatenate([pca.transform(pixels[i : i + _CHUNK])
-                           for i in range(0, len(x), _CHUNK)])
+    return np.concatenate([pca.transform(pixels[i : i + _CHUNK]) for i in range(0, len(x), _CHUNK)])
+
+
+def _frame_changes(pixels: NDArray) -> NDArray[np.float64]:
+    """(F - 1,) Euclidean change between consecutive frames of pixels (F, P), in blocks."""
+    out = np.empty(max(len(pixels) - 1, 0))
+    for i in range(0, len(out), _CHUNK):
+        j = min(i + _CHUNK, len(out))
+        out[i:j] = np.sqrt(((pixels[i + 1 : j + 1] - pixels[i:j]) ** 2).sum(1))
+    return out
 
 
 def _assign(z: NDArray, modes: NDArray) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -393,8 +453,14 @@ def _assign(z: NDArray, modes: NDArray) -> tuple[NDArray[np.int64], NDArray[np.f
     return labels, dist
 
 
-def _same_shot_clusters(main: int, candidates: list[int], labels: NDArray, step: NDArray,
-                        court: NDArray, cut_change: float) -> tuple[int, ...]:
+def _same_shot_clusters(
+    main: int,
+    candidates: list[int],
+    labels: NDArray,
+    step: NDArray,
+    court: NDArray,
+    cut_change: float,
+) -> tuple[int, ...]:
     """`main` and every court-like cluster that the main camera moves into without a cut.
 
     Mean Shift can split one camera's view when it pans or zooms far. A split-off cluster
@@ -419,19 +485,43 @@ def _same_shot_clusters(main: int, candidates: list[int], labels: NDArray, step:
     return tuple(sorted(chosen))
 
 
-def fit_predict(features: NDArray, fps: float,
-                config: MatchplayConfig | None = None) -> MatchplayResult:
-    """Cluster a video's frame features (F, D) from :func:`preprocess` and say which frames are
-    match play. `fps` is the video's frame rate (it sets the run and segment lengths)."""
-    config = config or MatchplayConfig()
-    x = _check_features(features, config)
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or not math.isfinite(fps) \
-            or fps <= 0:
-        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
-    n = len(x)
-    rms = 1.0 / math.sqrt(config.n_pixels)  # Euclidean distance over the pixels -> RMS
+def _off_centre_runs(
+    labels: NDArray,
+    dist: NDArray,
+    step: NDArray,
+    chosen: tuple[int, ...],
+    infos: list[ClusterInfo],
+    config: MatchplayConfig,
+) -> NDArray[np.bool_]:
+    """(F,) True on runs of a kept cluster that sit off its centre: the run's median RMS
+    distance to the mode is over max(run_spread_factor x the cluster's spread, min_run_radius).
+    A run is a stretch of one cluster's frames with no cut inside (no change over cut_change).
 
-    sample = np.unique(np.linspace(0, n - 1, min(n, config.sample_size)).round().astype(int))
+    The main camera's shots are centred on its mode even while it pans (a shot's median
+    stays within 1.5 spreads of it), but another camera with a similar picture (a replay from
+    behind the other baseline: a court is symmetric) can fall inside the bandwidth, a whole
+    shot of frames to one side of the mode.
+    """
+    boundary = (labels[1:] != labels[:-1]) | (step > config.cut_change)
+    run_id = np.concatenate([[0], np.cumsum(boundary)])
+    starts, lengths, _ = _runs(run_id)
+    out = np.zeros(len(labels), dtype=bool)
+    for s, n in zip(starts, lengths, strict=True):
+        c = int(labels[s])
+        if c not in chosen:
+            continue
+        radius = max(config.run_spread_factor * infos[c].spread, config.min_run_radius)
+        if np.median(dist[s : s + n]) > radius:
+            out[s : s + n] = True
+    return out
+
+
+def _fit_modes(
+    x: NDArray, sample: NDArray, config: MatchplayConfig
+) -> tuple[NDArray, NDArray, float, str, int]:
+    """PCA on the sample, every frame projected (F, k), the Mean Shift modes (C, k) of the
+    sample, the bandwidth (RMS) and how it was chosen, and k (0 without PCA: no variance)."""
+    rms = 1.0 / math.sqrt(config.n_pixels)
     pixels = x[sample, : config.n_pixels]
     k = min(config.pca_components, len(sample) - 1, config.n_pixels)
     spread = float(pixels.std(axis=0).max()) if len(sample) > 1 else 0.0
@@ -440,41 +530,67 @@ def fit_predict(features: NDArray, fps: float,
         pca = PCA(n_components=k, svd_solver="randomized", random_state=0).fit(pixels)
     z = _project(x, pca, config.n_pixels)
     z_sample = z[sample]
-
     if config.bandwidth is not None:
         bandwidth, rule = config.bandwidth, "given"
     else:
-        estimate = (estimate_bandwidth(z_sample, quantile=config.bandwidth_quantile)
-                    * rms if len(sample) > 1 else 0.0)
+        estimate = (
+            estimate_bandwidth(z_sample, quantile=config.bandwidth_quantile) * rms
+            if pca is not None
+            else 0.0
+        )
         bandwidth = float(np.clip(estimate, config.min_bandwidth, config.max_bandwidth))
-        rule = f"estimate {estimate:.3f} clipped to [{config.min_bandwidth}, " \
-               f"{config.max_bandwidth}]"
-    if len(sample) > 1 and pca is not None:
+        rule = (
+            f"estimate {estimate:.3f} clipped to [{config.min_bandwidth}, {config.max_bandwidth}]"
+        )
+    if pca is not None:
         shift = MeanShift(bandwidth=bandwidth / rms, bin_seeding=True, cluster_all=True)
         modes = shift.fit(z_sample).cluster_centers_
     else:
         modes = z_sample[:1]
+    return z, modes, float(bandwidth), rule, 0 if pca is None else k
+
+
+def fit_predict(
+    features: NDArray, fps: float, config: MatchplayConfig | None = None
+) -> MatchplayResult:
+    """Cluster a video's frame features (F, D) from :func:`preprocess` and say which frames are
+    match play. `fps` is the video's frame rate (it sets the run and segment lengths)."""
+    config = config or MatchplayConfig()
+    x = _check_features(features, config)
+    _check_fps(fps)
+    n = len(x)
+    rms = 1.0 / math.sqrt(config.n_pixels)  # Euclidean distance over the pixels -> RMS
+
+    sample = np.unique(np.linspace(0, n - 1, min(n, config.sample_size)).round().astype(int))
+    # One thread: the fit is on at most sample_size x pca_components numbers, where thread
+    # start-up and barriers cost more than they win, and on a busy machine (the pipeline's
+    # other stages) OpenMP's waiting threads turned a 0.6 s CPU fit into a minute.
+    with threadpool_limits(limits=1):
+        z, modes, bandwidth, rule, k = _fit_modes(x, sample, config)
     labels, dist = _assign(z, modes)
     labels[dist * rms > config.orphan_factor * bandwidth] = -1
 
     court = is_court_like(x)
     min_segment = max(1, round(config.min_segment_s * fps))
     starts, lengths, values = _runs(labels)
-    long_runs = np.bincount(values[(lengths >= min_segment) & (values >= 0)],
-                            weights=lengths[(lengths >= min_segment) & (values >= 0)],
-                            minlength=len(modes))
-    step = np.sqrt(((x[1:, : config.n_pixels] - x[:-1, : config.n_pixels]) ** 2).sum(1)) * rms
+    long_runs = np.bincount(
+        values[(lengths >= min_segment) & (values >= 0)],
+        weights=lengths[(lengths >= min_segment) & (values >= 0)],
+        minlength=len(modes),
+    )
+    step = _frame_changes(x[:, : config.n_pixels]) * rms
     same = labels[1:] == labels[:-1]
     frames = np.bincount(labels[labels >= 0], minlength=len(modes))
-    court_frac = np.bincount(labels[labels >= 0], weights=court[labels >= 0],
-                             minlength=len(modes)) / np.maximum(frames, 1)
-    candidates = [c for c in range(len(modes))
-                  if frames[c] > 0 and court_frac[c] >= config.court_fraction]
+    court_frac = np.bincount(
+        labels[labels >= 0], weights=court[labels >= 0], minlength=len(modes)
+    ) / np.maximum(frames, 1)
+    candidates = [
+        c for c in range(len(modes)) if frames[c] > 0 and court_frac[c] >= config.court_fraction
+    ]
 
     if candidates:
         main = max(candidates, key=lambda c: (long_runs[c], frames[c], -c))
-        chosen = _same_shot_clusters(main, candidates, labels, step, court,
-                                     config.cut_change)
+        chosen = _same_shot_clusters(main, candidates, labels, step, court, config.cut_change)
         to_main = np.sqrt(((modes - modes[main]) ** 2).sum(1)) * rms
     else:
         main, chosen = -1, ()
@@ -483,16 +599,21 @@ def fit_predict(features: NDArray, fps: float,
     infos = []
     for c in range(len(modes)):
         member_steps = step[same & (labels[:-1] == c)]
-        infos.append(ClusterInfo(
-            label=c,
-            frames=int(frames[c]),
-            court_fraction=float(court_frac[c]),
-            long_run_frames=int(long_runs[c]),
-            frame_change=float(np.median(member_steps)) if len(member_steps) else 0.0,
-            distance_to_matchplay=float(to_main[c]),
-        ))
+        infos.append(
+            ClusterInfo(
+                label=c,
+                frames=int(frames[c]),
+                court_fraction=float(court_frac[c]),
+                long_run_frames=int(long_runs[c]),
+                spread=float(np.median(dist[labels == c]) * rms) if frames[c] else 0.0,
+                frame_change=float(np.median(member_steps)) if len(member_steps) else 0.0,
+                distance_to_matchplay=float(to_main[c]),
+            )
+        )
 
     raw = np.isin(labels, chosen)
+    rejected = _off_centre_runs(labels, dist * rms, step, chosen, infos, config)
+    raw &= ~rejected
     keep = smooth_segments(raw, fps, config.min_run_s, config.min_segment_s)
     if main >= 0:
         info = infos[main]
@@ -501,9 +622,16 @@ def fit_predict(features: NDArray, fps: float,
             f"{info.court_fraction:.0%} court-like, {info.long_run_frames} in runs of "
             f">= {config.min_segment_s:g} s (most of {len(candidates)} court-like clusters)"
         )
+        if rejected.any():
+            explanation += (
+                f"; {int(rejected.sum())} of its frames dropped as runs off its "
+                f"centre (another camera on a similar view)"
+            )
         if len(chosen) > 1:
-            explanation += (f"; clusters {[c for c in chosen if c != main]} kept too (the "
-                            f"main camera pans into them without a cut)")
+            explanation += (
+                f"; clusters {[c for c in chosen if c != main]} kept too (the "
+                f"main camera pans into them without a cut)"
+            )
     else:
         explanation = f"no match play: none of {len(modes)} clusters is court-like"
     explanation += f"; bandwidth {bandwidth:.3f} RMS ({rule})"
@@ -516,13 +644,19 @@ def fit_predict(features: NDArray, fps: float,
         clusters=tuple(infos),
         bandwidth=bandwidth,
         explanation=explanation,
-        stats={"sample": len(sample), "pca_components": 0 if pca is None else k,
-               "orphans": int((labels < 0).sum()), "smoothed_frames": int((raw != keep).sum())},
+        stats={
+            "sample": len(sample),
+            "pca_components": k,
+            "orphans": int((labels < 0).sum()),
+            "off_centre_frames": int(rejected.sum()),
+            "smoothed_frames": int((raw != keep).sum()),
+        },
     )
 
 
-def classify(frames_small, fps: float = 25.0, config: MatchplayConfig | None = None
-             ) -> NDArray[np.bool_]:
+def classify(
+    frames_small, fps: float = 25.0, config: MatchplayConfig | None = None
+) -> NDArray[np.bool_]:
     """Match play or not (F,) bool for a stack of BGR frames (F, H, W, 3) uint8, in order."""
     frames = np.asarray(frames_small)
     if frames.ndim != 4 or frames.shape[-1] != 3:
@@ -558,8 +692,9 @@ def evaluate_matchplay(pred, scene_labels) -> dict:
     p = np.asarray(pred)
     s = np.asarray(scene_labels)
     if p.ndim != 1 or s.ndim != 1 or len(p) != len(s):
-        raise ValueError(f"pred and scene_labels must be 1-D of equal length, got {p.shape} "
-                         f"and {s.shape}")
+        raise ValueError(
+            f"pred and scene_labels must be 1-D of equal length, got {p.shape} and {s.shape}"
+        )
     if len(p) == 0:
         raise ValueError("pred must hold at least one frame")
     if p.dtype != np.bool_:
