@@ -1,0 +1,98 @@
+"""`courtnav hits ...`: train the audio hit detector on labelled clips, find hits in a video."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+from courtnav.errors import UserError
+
+app = typer.Typer(
+    help="Audio ball-hit detector: train on labelled clips, detect hit times in a video.",
+    no_args_is_help=True,
+)
+
+
+@app.command("train")
+def train(
+    clips_dir: Path = typer.Argument(
+        ..., help="Directory of audio clips with labels.csv (file,label,onset_s)."
+    ),
+    out: Path = typer.Option(..., "--out", help="Model file to write (.safetensors)."),
+    epochs: int = typer.Option(30, min=1, max=1000, help="Training epochs."),
+    seed: int = typer.Option(0, min=0, help="Seed: the same seed and clips give the same model."),
+    as_json: bool = typer.Option(False, "--json", help="Print a JSON summary instead of text."),
+) -> None:
+    """Train the hit detector on CLIPS_DIR and save it to OUT."""
+    from courtnav.extract.hits import HitDetector, HitTrainConfig
+
+    if out.exists() and out.is_dir():
+        raise UserError(f"{out}: is a directory; give a model file path")
+    console = Console(stderr=True)
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("epoch {task.completed}/{task.total}"),
+        TextColumn("{task.fields[losses]}"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=as_json,
+    ) as bar:
+        task = bar.add_task(f"training on {clips_dir}", total=epochs, losses="reading clips")
+
+        def tick(epoch: int, total: int, train_loss: float, val_loss: float) -> None:
+            bar.update(
+                task,
+                completed=epoch,
+                losses=f"train loss {train_loss:.4f}  val loss {val_loss:.4f}",
+            )
+
+        detector = HitDetector.train(
+            clips_dir, training=HitTrainConfig(epochs=epochs, seed=seed), progress=tick
+        )
+    detector.save(out)
+    info = detector.info
+    summary = {
+        "model": str(out),
+        "clips": info["clips"],
+        "train_windows": info["train_windows"],
+        "val_windows": info["val_windows"],
+        "best_epoch": info["best_epoch"],
+        "val_loss": round(info["val_loss"], 5),
+        "val_accuracy": round(info["val_accuracy"], 4),
+        "val_hit_recall": round(info["val_hit_recall"], 4),
+    }
+    if as_json:
+        typer.echo(json.dumps(summary))
+    else:
+        typer.echo(
+            f"saved {out}: best epoch {summary['best_epoch']}, val loss {summary['val_loss']}, "
+            f"val accuracy {summary['val_accuracy']:.1%}, "
+            f"hit recall {summary['val_hit_recall']:.1%}"
+        )
+
+
+@app.command("detect")
+def detect(
+    video: Path = typer.Argument(..., help="Video (or audio) file whose sound to search."),
+    model: Path = typer.Option(..., "--model", help="Model file from `courtnav hits train`."),
+    threshold: float | None = typer.Option(
+        None, min=0.01, max=0.99, help="Hit probability threshold (default: the model's)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help='Print {"hits": [seconds, ...]}.'),
+) -> None:
+    """Print the times (seconds) of the ball hits heard in VIDEO."""
+    from courtnav.extract.hits import HitDetector
+
+    detector = HitDetector.load(model)
+    hits = [round(float(t), 4) for t in detector.detect_file(video, threshold)]
+    if as_json:
+        typer.echo(json.dumps({"hits": hits}))
+        return
+    typer.echo(f"{len(hits)} hits in {video}")
+    for t in hits:
+        typer.echo(f"{t:10.3f}")
