@@ -197,12 +197,17 @@ def undistorted_tracks(tracks: pd.DataFrame, width: int, height: int) -> pd.Data
 
 
 def default_frame_stages(config: ExtractConfig) -> list[FrameStage]:
-    """The trackers for the stages not taken from the oracle, court first."""
+    """The trackers for the stages not taken from the oracle, court first (the others read
+    its H). The ball tracker has not landed yet: the ball must come from the oracle."""
     stages: list[FrameStage] = []
     if "court" not in config.oracle:
         from courtnav.extract.court import CourtStage
 
         stages.append(CourtStage())
+    if "player" not in config.oracle:
+        from courtnav.extract.player import PlayerTracker
+
+        stages.append(PlayerTracker())
     return stages
 
 

@@ -1,0 +1,1454 @@
+"""Extraction step 5: the near-side player's ground point in every broadcast frame.
+
+The paper runs an object detector every 10 frames and, in between, background subtraction
+with contour detection and an extended Kalman filter. This module does that, with one twist
+that makes background subtraction work under a panning camera:
+
+1. **Court-plane view** (:class:`CourtPlaneGrid`). Each frame is resampled onto a grid of
+   cells on the court plane covering the near half and the run-off behind it
+   (:func:`~courtnav.geometry.half_region` with ``margin``), through the frame's ``H`` and its
+   lens term ``k1`` (``cv2.remap``). A broadcast camera pans, tilts and zooms about a fixed
+   centre, so every *static* point of the scene, on the ground or not, keeps its cell from
+   frame to frame: the camera's motion is compensated exactly, with no image registration.
+   Only moving things (players, ball) and image-fixed overlays change in this view.
+2. **Background subtraction**: OpenCV's MOG2 on the court-plane view (shadows are labelled and
+   left out of the silhouette). Connected components of the foreground are the candidate
+   players (``motion_blobs``). In this view a player's body smears away from the camera and
+   the point of the silhouette nearest the camera is where the player meets the ground.
+3. **Foot-point rule**: the near edge of the silhouette is the nearest ground contact, not
+   the foot point. The truth foot point of a wheelchair is the midpoint of the big wheels'
+   contacts; its casters and the near wheel of a chair seen side-on touch the ground up to
+   0.5 m nearer the camera. :class:`Footprint` holds the ground contacts in the player's own
+   frame, and the heading (the velocity's direction for a moving chair, facing the net when it
+   stands still) says how far behind the near edge the foot point lies. A standing player's
+   footprint is a disc around the foot point.
+4. **Detector** every ``detect_every`` frames, or every frame while nothing is tracked:
+   ``"motion"`` (the plausible foreground components anywhere in the near half), ``"hog"``
+   (OpenCV's default people detector in a region around the prediction, or over the near half
+   while searching) or ``"yolo"`` (ultralytics with the user's weights file; optional). A
+   detection starts a track, or replaces one that has had no measurement for a while.
+5. **EKF** (:class:`FootEKF`): state court position and velocity of the foot point under a
+   constant-velocity model with white acceleration noise; the measurement is the foot point in
+   the undistorted image, ``h(x) = pi(H (x, y, 1))``, linearised with the Jacobian of the
+   projection. Candidates are gated by their Mahalanobis distance in pixels.
+6. **Whole-video pass** (``finish``): a Rauch-Tung-Striebel smoother over each track, short
+   gaps between tracks bridged by interpolation when the player could have covered them.
+
+Default detector: ``"motion"``, chosen by measurement (bench/bench_player.py, report of issue
+5): on the rendered dev styles it tracks a larger share of matchplay frames at a lower error
+than ``"hog"``, whose pedestrian model misses most seated wheelchair players and whose
+region search costs several times more per frame. On the real ATP clips (standing players)
+HOG finds the players well; see the report for the figures.
+
+Pixels written into the track rows are of the frame as decoded (``k1`` applied), court
+positions in metres (DESIGN.md's court frame).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Protocol
+
+import cv2
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from courtnav.errors import UserError
+from courtnav.geometry import (
+    apply_homography,
+    distort,
+    half_court_mask,
+    half_region,
+    in_half,
+    invert_homography,
+    undistort,
+)
+
+__all__ = [
+    "DETECTORS",
+    "FOOTPRINTS",
+    "STANDING",
+    "WHEELCHAIR",
+    "CourtPlaneGrid",
+    "Detection",
+    "FootEKF",
+    "Footprint",
+    "FrameView",
+    "HogDetector",
+    "MotionDetector",
+    "OverlayMask",
+    "PlayerConfig",
+    "PlayerDetector",
+    "PlayerTracker",
+    "YoloDetector",
+    "draw_player",
+    "evaluate_player",
+    "iter_truth_frames",
+    "make_detector",
+    "motion_blobs",
+    "rts_smooth",
+    "track_frames",
+]
+
+FloatArray = NDArray[np.float64]
+DetectorName = Literal["motion", "hog", "yolo"]
+DETECTORS: tuple[str, ...] = ("motion", "hog", "yolo")
+
+# Pixel sizes in the config are for a frame this tall, scaled with the frame's height.
+_REFERENCE_HEIGHT = 720.0
+_NAN2 = (math.nan, math.nan)
+_CLOSE_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 7))
+
+
+# --- the player's footprint ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """Where a player touches the ground, relative to the foot point.
+
+    ``contacts`` are ``(forward, right)`` metres in the player's frame (heading = forward);
+    ``radius`` (m) the size of each contact patch. ``moving_speed`` (m/s) is the speed above
+    which the direction of travel is taken as the heading (a wheelchair drives along its
+    heading); below it the last heading is kept for ``rest_after_s`` seconds, then the chair is
+    taken to face ``rest_heading`` (rad, from +x) again, as before any motion: a near player
+    at rest faces the net, ``pi / 2``.
+    """
+
+    contacts: tuple[tuple[float, float], ...]
+    radius: float
+    moving_speed: float = 0.5
+    rest_after_s: float = 1.0
+    rest_heading: float = math.pi / 2
+
+    def __post_init__(self) -> None:
+        pts = np.asarray(self.contacts, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0 or not np.isfinite(pts).all():
+            raise ValueError(
+                f"contacts must be a non-empty list of finite (forward, right) "
+                f"pairs, got {self.contacts!r}"
+            )
+        if not (math.isfinite(self.radius) and self.radius >= 0):
+            raise ValueError(f"radius must be finite and >= 0, got {self.radius}")
+        if math.isnan(self.moving_speed) or self.moving_speed <= 0:
+            raise ValueError(f"moving_speed must be > 0 (inf: never), got {self.moving_speed}")
+        if math.isnan(self.rest_after_s) or self.rest_after_s < 0:
+            raise ValueError(f"rest_after_s must be >= 0, got {self.rest_after_s}")
+        if not math.isfinite(self.rest_heading):
+            raise ValueError(f"rest_heading must be finite, got {self.rest_heading}")
+
+    def edge_offset(self, heading: float | FloatArray) -> FloatArray:
+        """How far (m, >= ``radius``) the foot point lies beyond the footprint's near edge.
+
+        "Near" is towards the broadcast camera, which looks along +y from behind the near
+        baseline: the near edge is the contact with the smallest court ``y``. ``heading`` is a
+        scalar or (N,) array (rad); returns (N,) or a 0-d array.
+        """
+        th = np.asarray(heading, dtype=np.float64)
+        if not np.isfinite(th).all():
+            raise ValueError("heading must be finite")
+        pts = np.asarray(self.contacts, dtype=np.float64)
+        # Court y of contact (a forward, b right): a sin(th) - b cos(th).
+        y = pts[:, 0] * np.sin(th)[..., None] - pts[:, 1] * np.cos(th)[..., None]
+        return self.radius - y.min(axis=-1)
+
+
+# A tennis wheelchair: big cambered wheels about 0.70 m apart at the ground around the foot
+# point, front casters about 0.5 m ahead; thin tyres.
+WHEELCHAIR = Footprint(contacts=((0.0, 0.35), (0.0, -0.35), (0.5, 0.17), (0.5, -0.17)), radius=0.02)
+# A standing player: two shoes around the point between them, whatever the heading.
+STANDING = Footprint(contacts=((0.0, 0.0),), radius=0.10, moving_speed=math.inf)
+FOOTPRINTS: dict[str, Footprint] = {"wheelchair": WHEELCHAIR, "standing": STANDING}
+
+
+# --- configuration ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlayerConfig:
+    """Settings of the player stage. Pixel sizes are for a 720 px tall frame, scaled with it.
+
+    Court-plane view: ``margin`` (m) of run-off around the near half (clipped to ``RUNOFF``),
+    ``cell`` the (x, y) cell size in metres, ``node_step`` cells between the grid nodes that
+    are mapped exactly (the rest interpolated).
+
+    Background: MOG2's ``history``, ``var_threshold``, ``background_ratio`` and
+    ``shadow_threshold``; it learns every ``learn_every`` frames, never where the tracked
+    player is once the track is ``confirmed`` (it has moved ``confirm_m``, or started on a
+    mature model) and for at most ``max_hold_s`` after it last moved. ``reset_fraction`` of
+    the view in the foreground at once means the model no longer fits (a wrong ``H``, a
+    lighting jump): it restarts. Extra shadow test: ``shadow_ratio`` (low, high) brightness
+    and ``shadow_chroma`` / ``shadow_chroma_rel`` colour tolerance (see ``_shadow_like``).
+
+    Silhouettes: ``min_area_m2`` / ``max_area_m2`` of the solid part in the court plane,
+    ``min_length_m`` along the court, ``core_half_width_m`` either side of the body's image
+    column where the near edge is looked for, ``min_edge_cells`` cells a row needs to count.
+
+    Detector: ``detector`` (``DETECTORS``), ``detect_every`` frames, ``yolo_weights`` (a
+    path, for ``"yolo"``), ``hog_threshold`` (SVM margin), ``hog_bottom`` fraction of a HOG
+    box's height between its bottom and the soles (measured on the real clips' labels: 0.10
+    to 0.12). Footprint: ``footprint`` (``FOOTPRINTS``).
+
+    EKF: ``accel_sigma`` (m/s^2), ``motion_sigma_px`` / ``box_sigma_px`` the measurement
+    noise of a silhouette's and of a detector box's foot point, ``gate`` (squared Mahalanobis
+    distance, 2 dof), ``max_coast_s`` without a measurement before the track is dropped (its
+    prediction is written meanwhile), ``replace_after`` frames without a measurement after
+    which a detection elsewhere takes over. Whole video: ``smooth`` (RTS), ``max_gap_s`` and
+    ``max_speed`` (m/s) for bridging gaps.
+    """
+
+    margin: float = 6.0
+    cell: tuple[float, float] = (0.08, 0.04)
+    node_step: int = 8
+    history: int = 500
+    var_threshold: float = 16.0
+    background_ratio: float = 0.9
+    shadow_threshold: float = 0.5
+    shadow_ratio: tuple[float, float] = (0.3, 0.92)
+    shadow_chroma: float = 0.04
+    shadow_chroma_rel: float = 0.5
+    reset_fraction: float = 0.3
+    learn_every: int = 2
+    min_area_m2: float = 0.5
+    max_area_m2: float = 25.0
+    min_length_m: float = 1.5
+    core_half_width_m: float = 0.5
+    min_edge_cells: int = 2
+    detector: DetectorName = "motion"
+    detect_every: int = 10
+    yolo_weights: str | None = None
+    hog_threshold: float = 0.3
+    hog_bottom: float = 0.11
+    footprint: str = "wheelchair"
+    accel_sigma: float = 4.0
+    motion_sigma_px: float = 3.0
+    box_sigma_px: float = 6.0
+    gate: float = 25.0
+    max_coast_s: float = 1.0
+    replace_after: int = 10
+    confirm_m: float = 0.5
+    max_hold_s: float = 15.0
+    smooth: bool = True
+    max_gap_s: float = 0.6
+    max_speed: float = 6.0
+
+    def __post_init__(self) -> None:
+        cell = tuple(float(c) for c in self.cell)
+        if len(cell) != 2 or not all(math.isfinite(c) and 0.005 <= c <= 1.0 for c in cell):
+            raise ValueError(f"cell must be two sizes in [0.005, 1] m, got {self.cell!r}")
+        object.__setattr__(self, "cell", cell)
+        positive = (
+            "margin",
+            "var_threshold",
+            "min_area_m2",
+            "max_area_m2",
+            "accel_sigma",
+            "motion_sigma_px",
+            "box_sigma_px",
+            "gate",
+            "max_coast_s",
+            "max_speed",
+            "max_gap_s",
+            "hog_bottom",
+            "min_length_m",
+            "confirm_m",
+            "core_half_width_m",
+            "max_hold_s",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        for name in (
+            "var_threshold",
+            "accel_sigma",
+            "motion_sigma_px",
+            "box_sigma_px",
+            "gate",
+            "max_speed",
+        ):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.max_area_m2 <= self.min_area_m2:
+            raise ValueError(
+                f"max_area_m2 ({self.max_area_m2}) must exceed min_area_m2 ({self.min_area_m2})"
+            )
+        for name in ("background_ratio", "shadow_threshold", "reset_fraction"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 < value <= 1):
+                raise ValueError(f"{name} must lie in (0, 1], got {value}")
+        for name, low in (
+            ("node_step", 1),
+            ("history", 2),
+            ("detect_every", 1),
+            ("min_edge_cells", 1),
+            ("replace_after", 1),
+            ("learn_every", 1),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if self.detector not in DETECTORS:
+            raise ValueError(f"detector must be one of {DETECTORS}, got {self.detector!r}")
+        if self.detector == "yolo" and not self.yolo_weights:
+            raise ValueError("detector 'yolo' needs yolo_weights (a path to your weights file)")
+        if self.footprint not in FOOTPRINTS:
+            raise ValueError(
+                f"footprint must be one of {tuple(FOOTPRINTS)}, got {self.footprint!r}"
+            )
+        lo, hi = (float(v) for v in self.shadow_ratio)
+        if not 0 < lo < hi < 1:
+            raise ValueError(
+                f"shadow_ratio must be (low, high) with 0 < low < high < 1, got "
+                f"{self.shadow_ratio!r}"
+            )
+        object.__setattr__(self, "shadow_ratio", (lo, hi))
+        for name in ("shadow_chroma", "shadow_chroma_rel"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        if not math.isfinite(self.hog_threshold):
+            raise ValueError(f"hog_threshold must be finite, got {self.hog_threshold}")
+
+
+# --- the court-plane view --------------------------------------------------------------------
+
+
+class CourtPlaneGrid:
+    """The near half and its run-off as a grid of cells on the court plane.
+
+    Row 0 is the cell row nearest the net (largest ``y``), so the grid looks like the image
+    (far at the top, the camera below). ``x`` (nx,) and ``y`` (ny,) are the cell centres.
+    """
+
+    def __init__(self, margin: float, cell: tuple[float, float], node_step: int = 8) -> None:
+        self.region = half_region("near", margin)
+        xmin, xmax, ymin, ymax = self.region
+        self.dx, self.dy = float(cell[0]), float(cell[1])
+        self.nx = max(2, int(round((xmax - xmin) / self.dx)))
+        self.ny = max(2, int(round((ymax - ymin) / self.dy)))
+        self.x = xmin + (np.arange(self.nx) + 0.5) * self.dx
+        self.y = ymax - (np.arange(self.ny) + 0.5) * self.dy
+        # Nodes mapped exactly each frame; cv2.remap of the node maps interpolates the rest.
+        self._cols = np.unique(np.r_[np.arange(0, self.nx, node_step), self.nx - 1])
+        self._rows = np.unique(np.r_[np.arange(0, self.ny, node_step), self.ny - 1])
+        gx, gy = np.meshgrid(self.x[self._cols], self.y[self._rows])
+        self._nodes = np.column_stack([gx.ravel(), gy.ravel()])
+        fx = np.interp(np.arange(self.nx), self._cols, np.arange(len(self._cols)))
+        fy = np.interp(np.arange(self.ny), self._rows, np.arange(len(self._rows)))
+        self._fx, self._fy = (a.astype(np.float32) for a in np.meshgrid(fx, fy))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.ny, self.nx
+
+    def court_xy(self, rows: ArrayLikeF, cols: ArrayLikeF) -> FloatArray:
+        """Court points (N, 2) of (fractional) cell indices; cell centres at integers."""
+        r = np.asarray(rows, dtype=np.float64)
+        c = np.asarray(cols, dtype=np.float64)
+        xmin, _, _, ymax = self.region
+        return np.column_stack(
+            [xmin + (c.ravel() + 0.5) * self.dx, ymax - (r.ravel() + 0.5) * self.dy]
+        )
+
+    def maps(
+        self, H: FloatArray, k1: float, width: int, height: int
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_]]:
+        """Where each cell centre is seen: ``(map_u, map_v, valid)``, each (ny, nx).
+
+        ``map_u``/``map_v`` are pixels of the frame as decoded (``k1`` applied) for
+        ``cv2.remap``; ``valid`` is False where the cell is outside the frame or not in front
+        of the camera.
+        """
+        nodes = self._nodes
+        w = nodes @ H[2, :2] + H[2, 2]
+        front = w > 1e-9 * np.abs(H).max()
+        uv = np.full((len(nodes), 2), np.nan)
+        if front.any():
+            uv[front] = apply_homography(H, nodes[front])
+            uv[front] = distort(uv[front], k1, width, height, allow_nan=True)
+        # Points beyond the lens model's fold or behind the camera: far outside the frame.
+        uv = np.where(np.isfinite(uv), uv, -1e4).astype(np.float32)
+        node_u = uv[:, 0].reshape(len(self._rows), len(self._cols))
+        node_v = uv[:, 1].reshape(len(self._rows), len(self._cols))
+        map_u = cv2.remap(node_u, self._fx, self._fy, cv2.INTER_LINEAR)
+        map_v = cv2.remap(node_v, self._fx, self._fy, cv2.INTER_LINEAR)
+        valid = (map_u >= 0) & (map_u <= width - 1) & (map_v >= 0) & (map_v <= height - 1)
+        return map_u, map_v, valid
+
+
+ArrayLikeF = FloatArray | list | tuple | float
+
+
+class CourtPlaneBackground:
+    """MOG2 on the court-plane view that learns everywhere except where it is told to hold.
+
+    ``foreground`` classifies a view without learning; ``learn`` updates the model every
+    ``learn_every`` calls (at that many times MOG2's own rate, ``1 / min(2 n, history)``), with
+    the held cells replaced by the current background so that the model does not learn them.
+    """
+
+    def __init__(self, config: PlayerConfig) -> None:
+        self.config = config
+        self._mog = cv2.createBackgroundSubtractorMOG2(config.history, config.var_threshold, True)
+        self._mog.setBackgroundRatio(config.background_ratio)
+        self._mog.setShadowThreshold(config.shadow_threshold)
+        self._n = 0
+        self._calls = 0
+        self.image: NDArray[np.uint8] | None = None  # the background, as of the last learn
+
+    @property
+    def mature(self) -> bool:
+        """Whether the model has learnt over a quarter of its history."""
+        return self._n * self.config.learn_every >= self.config.history // 4
+
+    def foreground(self, view: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        """MOG2's mask (ny, nx): 255 foreground, 127 shadow, 0 background."""
+        if self._n == 0:
+            # The first view is the background until the model has seen more.
+            self._mog.apply(view, learningRate=1.0)
+            self._n = 1
+            return np.zeros(view.shape[:2], np.uint8)
+        return self._mog.apply(view, learningRate=0.0)
+
+    def learn(self, view: NDArray[np.uint8], hold: NDArray[np.bool_] | None) -> None:
+        self._calls += 1
+        if self._calls % self.config.learn_every:
+            return
+        self._n += 1
+        rate = min(1.0, self.config.learn_every / min(2 * self._n, self.config.history))
+        if hold is not None and hold.any() and self.image is not None:
+            view = view.copy()
+            view[hold] = self.image[hold]
+        self._mog.apply(view, learningRate=rate)
+        self.image = self._mog.getBackgroundImage()
+
+
+class OverlayMask:
+    """Graphics fixed to the screen (scoreboard, channel logo): pixels that stay put while
+    the court moves under them.
+
+    In the court-plane view such an overlay slides about whenever the camera pans and looks
+    like a moving player. It is found on grey thumbnails (``scale`` of the frame): once the
+    camera has moved by ``min_shift_px`` (frame pixels) since a reference thumbnail, each pixel
+    is compared with the reference as it was and as the camera's motion ``H H_ref^-1`` carries
+    it; a pixel that matches the first (within ``same`` grey levels: graphics do not change
+    at all, a player followed by the camera does) and not the second (by over ``diff``) is
+    fixed to the screen. The evidence is averaged over such comparisons (weight ``rate``) and
+    kept across cuts, as a broadcast's graphics are.
+    """
+
+    def __init__(
+        self,
+        scale: float = 0.125,
+        min_shift_px: float = 16.0,
+        same: float = 4.0,
+        diff: float = 12.0,
+        rate: float = 0.15,
+    ):
+        self.scale, self.min_shift_px = float(scale), float(min_shift_px)
+        self.same, self.diff, self.rate = float(same), float(diff), float(rate)
+        self._ref: NDArray[np.float32] | None = None
+        self._ref_H: FloatArray | None = None
+        self._score: NDArray[np.float32] | None = None
+        self._mask: NDArray[np.uint8] | None = None
+
+    def update(self, bgr: NDArray[np.uint8], H: FloatArray) -> None:
+        height, width = bgr.shape[:2]
+        size = (max(8, int(width * self.scale)), max(8, int(height * self.scale)))
+        grey = cv2.cvtColor(
+            cv2.resize(bgr, size, interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2GRAY
+        ).astype(np.float32)
+        if self._ref is None or self._ref.shape != grey.shape or self._ref_H is None:
+            self._ref, self._ref_H = grey, H.copy()
+            self._score = np.zeros_like(grey)
+            return
+        G = H @ np.linalg.inv(self._ref_H)
+        centre = np.array([(width - 1) / 2, (height - 1) / 2, 1.0])
+        moved = G @ centre
+        if moved[2] <= 0:
+            self._ref, self._ref_H = grey, H.copy()
+            return
+        shift = float(np.hypot(*(moved[:2] / moved[2] - centre[:2])))
+        if shift < self.min_shift_px:
+            return
+        if shift > 0.25 * width:  # a cut, not a pan
+            self._ref, self._ref_H = grey, H.copy()
+            return
+        S = np.diag([size[0] / width, size[1] / height, 1.0])
+        warped = cv2.warpPerspective(
+            self._ref, S @ G @ np.linalg.inv(S), size, flags=cv2.INTER_LINEAR, borderValue=-1000.0
+        )
+        fixed = np.abs(grey - self._ref) < self.same
+        carried = np.abs(grey - warped) > self.diff
+        evidence = (fixed & carried).astype(np.float32)
+        assert self._score is not None
+        # Slowly: a camera that follows a player keeps him fixed on the screen for a while
+        # too, but only an overlay stays fixed through pan after pan.
+        self._score = (1 - self.rate) * self._score + self.rate * evidence
+        mask = (self._score > 0.5).astype(np.uint8)
+        # The overlay's plain box has no edges to give evidence: close it from its outline.
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+        self._mask = cv2.dilate(mask, np.ones((3, 3), np.uint8)) if mask.any() else None
+        self._ref, self._ref_H = grey, H.copy()
+
+    def cells(
+        self, map_u: NDArray[np.float32], map_v: NDArray[np.float32]
+    ) -> NDArray[np.bool_] | None:
+        """Court-plane cells (ny, nx) seen through an overlay, or None when none is known."""
+        if self._mask is None:
+            return None
+        hits = cv2.remap(
+            self._mask,
+            map_u * self.scale,
+            map_v * self.scale,
+            cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0,
+        )
+        return hits > 0
+
+
+# --- detections ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Detection:
+    """A candidate near player in one frame.
+
+    ``edge_xy`` (2,) court metres: the ground point at the near edge of its silhouette (the
+    contact nearest the camera), before the footprint moves it to the foot point. ``box``
+    (4,) ``(u0, v0, u1, v1)`` pixels of the frame as decoded. ``score``: silhouette area (m^2)
+    for motion, the classifier's score otherwise. ``sigma_px``: measurement noise of its foot
+    point (pixels of this frame). ``source``: which detector. ``label``: for a motion
+    silhouette its component in the court-plane label image (0 otherwise).
+    """
+
+    edge_xy: FloatArray
+    box: FloatArray
+    score: float
+    sigma_px: float
+    source: str
+    label: int = 0
+
+
+@dataclass
+class FrameView:
+    """What a detector may look at in one frame.
+
+    ``bgr`` (height, width, 3) as decoded; ``H`` (3, 3) court -> undistorted image; ``k1``;
+    ``blobs`` the motion candidates of this frame; ``roi`` ``(u0, v0, u1, v1)`` decoded pixels
+    to search (None: the whole near half); ``person_px`` the expected standing height in
+    pixels of a player around the region searched.
+    """
+
+    bgr: NDArray[np.uint8]
+    H: FloatArray
+    k1: float
+    blobs: list[Detection]
+    roi: tuple[int, int, int, int] | None
+    person_px: float
+
+
+class PlayerDetector(Protocol):
+    """A pluggable detector: candidates of the near player in a frame.
+
+    It runs every ``detect_every`` frames; ``runs_while_lost`` detectors (cheap ones) run on
+    every frame while nothing is tracked.
+    """
+
+    name: str
+    runs_while_lost: bool
+
+    def detect(self, view: FrameView) -> list[Detection]: ...
+
+
+def _shadow_like(
+    view: NDArray[np.uint8], background: NDArray[np.uint8], config: PlayerConfig
+) -> NDArray[np.bool_]:
+    """Cells (h, w) that look like the background darkened: a cast shadow.
+
+    Brightness between ``shadow_ratio`` of the background's, and chromaticity (colour over
+    brightness) within ``shadow_chroma`` of the background's, or within ``shadow_chroma_rel``
+    of the background's own distance from grey: a shadow keeps the surface's hue (sky light
+    even shifts it a little), while a dark grey object (a tyre, a shoe) pulls a saturated
+    surface's colour towards grey. MOG2's own test bounds the colour distortion by the mode's
+    variance, which on a smooth court is so small that video noise turns strong shadows into
+    foreground.
+    """
+    x = view.astype(np.float32) + 1.0
+    b = background.astype(np.float32) + 1.0
+    sx, sb = x.sum(axis=2), b.sum(axis=2)
+    ratio = sx / sb
+    cb = b / sb[..., None]
+    shift = np.abs(x / sx[..., None] - cb).sum(axis=2)
+    saturation = np.abs(cb - 1.0 / 3.0).sum(axis=2)
+    tolerance = np.maximum(config.shadow_chroma, config.shadow_chroma_rel * saturation)
+    lo, hi = config.shadow_ratio
+    return (ratio >= lo) & (ratio <= hi) & (shift <= tolerance)
+
+
+def _column_at(row_u: NDArray[np.float32], u: float) -> float:
+    """The fractional index along a grid row whose image column is ``u`` (clamped)."""
+    return float(np.interp(u, row_u, np.arange(len(row_u), dtype=np.float64)))
+
+
+def motion_blobs(
+    fg: NDArray[np.uint8],
+    valid: NDArray[np.bool_],
+    view: NDArray[np.uint8],
+    background: NDArray[np.uint8] | None,
+    grid: CourtPlaneGrid,
+    map_u: NDArray[np.float32],
+    map_v: NDArray[np.float32],
+    config: PlayerConfig,
+    sigma_px: float,
+) -> tuple[list[Detection], NDArray[np.int32]]:
+    """Plausible player silhouettes in a court-plane foreground mask, largest first, and the
+    component labels (ny, nx) that their ``label`` refers to.
+
+    ``fg`` (ny, nx) is MOG2's mask (255 foreground, 127 shadow, 0 background), ``view`` the
+    court-plane view (ny, nx, 3) and ``background`` MOG2's background image of it (or None).
+    Shadows join a silhouette's parts into one component but are left out of its near edge
+    (MOG2's and :func:`_shadow_like`'s). A silhouette
+    whose near edge touches the edge of the frame is dropped: its contact may be out of view;
+    one shorter than ``min_length_m`` along the court (a standing or seated body smears over
+    metres away from the camera) is a patch of the ground, not a player.
+    """
+    union = ((fg > 0) & valid).astype(np.uint8)
+    # A player in a shirt the colour of the court breaks up into specks: closing joins them
+    # (taller than wide, as a body smears along the court); lone specks fail the area test.
+    union = cv2.morphologyEx(union, cv2.MORPH_CLOSE, _CLOSE_KERNEL)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(union, connectivity=8)
+    cell_area = grid.dx * grid.dy
+    core_cells = config.core_half_width_m / grid.dx
+    out: list[Detection] = []
+    for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] * cell_area >= config.min_area_m2)[0] + 1:
+        x0, y0, w, h = (int(v) for v in stats[k, :4])
+        sub = labels[y0 : y0 + h, x0 : x0 + w] == k
+        solid = sub & (fg[y0 : y0 + h, x0 : x0 + w] == 255)
+        if background is not None:
+            box = (slice(y0, y0 + h), slice(x0, x0 + w))
+            solid &= ~_shadow_like(view[box], background[box], config)
+        area = float(solid.sum()) * cell_area
+        if not config.min_area_m2 <= area <= config.max_area_m2:
+            continue
+        rr, cc = np.nonzero(solid)
+        if (rr.max() - rr.min() + 1) * grid.dy < config.min_length_m:
+            continue
+        us, vs = map_u[rr + y0, cc + x0], map_v[rr + y0, cc + x0]
+        # A body is upright in the image, and its median image column is where the player
+        # stands across the court (the bottom alone may show one wheel, or a shadow). The
+        # near edge is looked for only within the chair's (or feet's) half-width of that
+        # column, which leaves out shadows and rackets that stick out sideways.
+        u_mid = float(np.median(us))
+        edge = int(rr.max())
+        for _ in range(2):
+            centre = _column_at(map_u[y0 + edge, x0 : x0 + w], u_mid)
+            core_x0 = max(0, int(centre - core_cells))
+            core = solid[:, core_x0 : int(centre + core_cells) + 1]
+            rows = np.nonzero(core.sum(axis=1) >= config.min_edge_cells)[0]
+            if len(rows) == 0:
+                break
+            edge = int(rows.max())  # the row nearest the camera
+        if len(rows) == 0:
+            continue
+        centre = _column_at(map_u[y0 + edge, x0 : x0 + w], u_mid)
+        cols = np.arange(core_x0, core_x0 + core.shape[1]) + x0
+        below = min(y0 + edge + 2, grid.ny - 1)
+        if not valid[below, cols].all():
+            continue  # the frame's edge cuts the silhouette at its contact
+        edge_xy = grid.court_xy(y0 + edge + 0.5, x0 + centre)[0]
+        box = np.array([us.min(), vs.min(), us.max(), vs.max()], dtype=np.float64)
+        out.append(Detection(edge_xy, box, area, sigma_px, "motion", int(k)))
+    out.sort(key=lambda d: -d.score)
+    return out, labels
+
+
+class MotionDetector:
+    """The plausible foreground silhouettes anywhere in the near half (largest first)."""
+
+    name = "motion"
+    runs_while_lost = True  # free: the silhouettes are there anyway
+
+    def detect(self, view: FrameView) -> list[Detection]:
+        return list(view.blobs)
+
+
+def _roi_of(view: FrameView, H: FloatArray) -> tuple[int, int, int, int]:
+    height, width = view.bgr.shape[:2]
+    if view.roi is not None:
+        u0, v0, u1, v1 = view.roi
+    else:
+        # The near half's bounding box in the image, from a coarse mask (1/8 scale).
+        s = 0.125
+        small_w, small_h = max(1, int(width * s)), max(1, int(height * s))
+        S = np.diag([small_w / width, small_h / height, 1.0])
+        mask = half_court_mask(S @ H, small_w, small_h, "near", margin=3.0)
+        ys, xs = np.nonzero(mask)
+        if len(xs) == 0:
+            return 0, 0, 0, 0
+        u0, u1 = xs.min() / s, (xs.max() + 1) / s
+        v0, v1 = ys.min() / s - view.person_px, (ys.max() + 1) / s
+    u0, v0 = max(0, int(u0)), max(0, int(v0))
+    u1, v1 = min(width, int(math.ceil(u1))), min(height, int(math.ceil(v1)))
+    return u0, v0, u1, v1
+
+
+def _box_detection(
+    box: FloatArray, score: float, view: FrameView, bottom: float, sigma_px: float, source: str
+) -> Detection | None:
+    """A detector box -> Detection: its bottom centre, less the margin below the soles."""
+    height, width = view.bgr.shape[:2]
+    u = 0.5 * (box[0] + box[2])
+    v = box[3] - bottom * (box[3] - box[1])
+    uv = undistort(np.array([u, v]), view.k1, width, height)
+    edge = apply_homography(invert_homography(view.H), uv)
+    if not bool(in_half(edge, "near", margin=6.0)):
+        return None
+    return Detection(edge, np.asarray(box, dtype=np.float64), float(score), sigma_px, source)
+
+
+class HogDetector:
+    """OpenCV's default HOG people detector (a 64x128 window, pedestrians about 96 px tall).
+
+    The region searched is rescaled so that a player of the expected height fills the window;
+    ``threshold`` is the SVM margin a window needs, ``bottom`` the fraction of a box's height
+    between its bottom and the soles, ``min_height`` the smallest player looked for as a share
+    of a standing one (a seated wheelchair player is about 0.7).
+    """
+
+    name = "hog"
+    runs_while_lost = False
+
+    def __init__(
+        self,
+        threshold: float = 0.3,
+        bottom: float = 0.1,
+        sigma_px: float = 6.0,
+        min_height: float = 0.7,
+    ):
+        self.threshold = float(threshold)
+        self.min_height = float(min_height)
+        self.bottom = float(bottom)
+        self.sigma_px = float(sigma_px)
+        self._hog = cv2.HOGDescriptor()
+        self._hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+
+    def detect(self, view: FrameView) -> list[Detection]:
+        u0, v0, u1, v1 = _roi_of(view, view.H)
+        if u1 - u0 < 16 or v1 - v0 < 16:
+            return []
+        # The smallest player looked for (seated, ``min_height`` of a standing one) must fill
+        # the 96 px person of the window; the pyramid shrinks the crop for taller ones.
+        scale = 96.0 / max(self.min_height * view.person_px, 1.0)
+        crop = view.bgr[v0:v1, u0:u1]
+        if abs(scale - 1.0) > 0.05:
+            crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        if crop.shape[0] < 128 or crop.shape[1] < 64:
+            pad_h, pad_w = max(0, 128 - crop.shape[0]), max(0, 64 - crop.shape[1])
+            crop = cv2.copyMakeBorder(crop, 0, pad_h, 0, pad_w, cv2.BORDER_REPLICATE)
+        rects, weights = self._hog.detectMultiScale(
+            crop, hitThreshold=self.threshold, winStride=(8, 8), padding=(16, 16), scale=1.08
+        )
+        sigma = self.sigma_px * view.bgr.shape[0] / _REFERENCE_HEIGHT
+        out = []
+        for (x, y, w, h), score in zip(rects, np.ravel(weights), strict=True):
+            box = np.array([x, y, x + w, y + h], dtype=np.float64) / scale
+            box += [u0, v0, u0, v0]
+            det = _box_detection(box, float(score), view, self.bottom, sigma, "hog")
+            if det is not None:
+                out.append(det)
+        out.sort(key=lambda d: -d.score)
+        return out
+
+
+class YoloDetector:
+    """ultralytics YOLO with a weights file the user gives (class 0 = person; never downloads).
+
+    Needs the optional extra (``pip install courtnav[yolo]``); raises ``UserError`` when
+    ultralytics is missing or the weights file is not there.
+    """
+
+    name = "yolo"
+    runs_while_lost = False
+
+    def __init__(
+        self, weights: str | Path, conf: float = 0.25, sigma_px: float = 4.0, bottom: float = 0.0
+    ):
+        path = Path(weights)
+        if not path.is_file():
+            raise UserError(
+                f"{path}: YOLO weights file not found (give the path of your own "
+                f".pt or .onnx weights; nothing is downloaded)"
+            )
+        try:
+            from ultralytics import YOLO  # optional extra, imported only when asked for
+        except ImportError as exc:
+            raise UserError(
+                "the YOLO detector needs ultralytics: pip install "
+                "'courtnav[yolo]' (or use detector 'motion' or 'hog')"
+            ) from exc
+        try:
+            self._model = YOLO(str(path))
+        except Exception as exc:  # ultralytics raises several types for a bad file
+            raise UserError(f"{path}: cannot load the YOLO weights ({exc})") from exc
+        self.conf, self.sigma_px, self.bottom = float(conf), float(sigma_px), float(bottom)
+
+    def detect(self, view: FrameView) -> list[Detection]:
+        u0, v0, u1, v1 = _roi_of(view, view.H)
+        if u1 - u0 < 16 or v1 - v0 < 16:
+            return []
+        result = self._model.predict(
+            view.bgr[v0:v1, u0:u1], conf=self.conf, classes=[0], verbose=False
+        )[0]
+        boxes = result.boxes
+        xyxy = np.asarray(boxes.xyxy.cpu().numpy(), dtype=np.float64).reshape(-1, 4)
+        scores = np.asarray(boxes.conf.cpu().numpy(), dtype=np.float64).ravel()
+        sigma = self.sigma_px * view.bgr.shape[0] / _REFERENCE_HEIGHT
+        out = []
+        for box, score in zip(xyxy + [u0, v0, u0, v0], scores, strict=True):
+            det = _box_detection(box, float(score), view, self.bottom, sigma, "yolo")
+            if det is not None:
+                out.append(det)
+        out.sort(key=lambda d: -d.score)
+        return out
+
+
+def make_detector(config: PlayerConfig) -> PlayerDetector:
+    """The detector named by ``config.detector``."""
+    if config.detector == "hog":
+        return HogDetector(config.hog_threshold, config.hog_bottom, config.box_sigma_px)
+    if config.detector == "yolo":
+        assert config.yolo_weights is not None  # checked by PlayerConfig
+        return YoloDetector(config.yolo_weights, sigma_px=config.box_sigma_px)
+    return MotionDetector()
+
+
+# --- the filter ------------------------------------------------------------------------------
+
+
+def _projection(H: FloatArray, xy: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``pi(H (x, y, 1))`` (2,) and its Jacobian (2, 2) with respect to (x, y)."""
+    q = H @ np.array([xy[0], xy[1], 1.0])
+    if q[2] <= 1e-12 * np.abs(H).max():
+        raise ValueError(f"court point {xy} is not in front of the camera through H")
+    uv = q[:2] / q[2]
+    J = (H[:2, :2] - np.outer(uv, H[2, :2])) / q[2]
+    return uv, J
+
+
+class FootEKF:
+    """Extended Kalman filter of the foot point: state ``(x, y, vx, vy)`` on the court.
+
+    Constant velocity with white acceleration noise ``accel_sigma`` (m/s^2); measurements are
+    pixels of the undistorted image through ``H``: ``z = pi(H (x, y, 1)) + noise``.
+    """
+
+    def __init__(self, xy: FloatArray, P0: FloatArray, accel_sigma: float) -> None:
+        self.x = np.array([xy[0], xy[1], 0.0, 0.0], dtype=np.float64)
+        if P0.shape != (4, 4) or not np.isfinite(P0).all():
+            raise ValueError(f"P0 must be a finite (4, 4) covariance, got shape {P0.shape}")
+        self.P = np.array(P0, dtype=np.float64)
+        self.accel_sigma = float(accel_sigma)
+
+    @staticmethod
+    def transition(dt: float) -> FloatArray:
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        return F
+
+    def process_noise(self, dt: float) -> FloatArray:
+        q = self.accel_sigma**2
+        block = q * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = block
+        Q[np.ix_([1, 3], [1, 3])] = block
+        return Q
+
+    def predict(self, dt: float) -> FloatArray:
+        """Advance by ``dt`` seconds; returns the transition matrix used."""
+        if not (math.isfinite(dt) and dt >= 0):
+            raise ValueError(f"dt must be finite and >= 0, got {dt}")
+        F = self.transition(dt)
+        self.x = F @ self.x
+        self.P = F @ self.P @ F.T + self.process_noise(dt)
+        return F
+
+    def innovation(
+        self, H: FloatArray, z: FloatArray, sigma_px: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(y, S, Hx)``: the residual (2,), its covariance (2, 2), the Jacobian (2, 4)."""
+        uv, J = _projection(H, self.x[:2])
+        Hx = np.zeros((2, 4))
+        Hx[:, :2] = J
+        S = Hx @ self.P @ Hx.T + sigma_px**2 * np.eye(2)
+        return np.asarray(z, dtype=np.float64) - uv, S, Hx
+
+    def mahalanobis2(self, H: FloatArray, z: FloatArray, sigma_px: float) -> float:
+        y, S, _ = self.innovation(H, z, sigma_px)
+        return float(y @ np.linalg.solve(S, y))
+
+    def update(self, H: FloatArray, z: FloatArray, sigma_px: float) -> None:
+        y, S, Hx = self.innovation(H, z, sigma_px)
+        K = self.P @ Hx.T @ np.linalg.inv(S)
+        self.x = self.x + K @ y
+        # Joseph form: stays symmetric positive definite in float64.
+        IKH = np.eye(4) - K @ Hx
+        self.P = IKH @ self.P @ IKH.T + sigma_px**2 * K @ K.T
+
+
+def rts_smooth(
+    x_filt: FloatArray,
+    P_filt: FloatArray,
+    x_pred: FloatArray,
+    P_pred: FloatArray,
+    F: FloatArray,
+) -> FloatArray:
+    """Rauch-Tung-Striebel smoother: filtered (N, 4), (N, 4, 4), predicted (N, 4), (N, 4, 4)
+    (``x_pred[k]`` the prediction for step ``k``) and transitions ``F`` (N, 4, 4) (``F[k]``
+    from step ``k - 1`` to ``k``) -> smoothed states (N, 4)."""
+    n = len(x_filt)
+    xs = x_filt.copy()
+    Ps = P_filt.copy()
+    for k in range(n - 2, -1, -1):
+        C = P_filt[k] @ F[k + 1].T @ np.linalg.inv(P_pred[k + 1])
+        xs[k] = x_filt[k] + C @ (xs[k + 1] - x_pred[k + 1])
+        Ps[k] = P_filt[k] + C @ (Ps[k + 1] - P_pred[k + 1]) @ C.T
+    return xs
+
+
+# --- the stage -------------------------------------------------------------------------------
+
+
+@dataclass
+class _Segment:
+    """One track's filter history, for the smoother."""
+
+    frames: list[int] = field(default_factory=list)
+    x_pred: list[FloatArray] = field(default_factory=list)
+    P_pred: list[FloatArray] = field(default_factory=list)
+    x_filt: list[FloatArray] = field(default_factory=list)
+    P_filt: list[FloatArray] = field(default_factory=list)
+    F: list[FloatArray] = field(default_factory=list)
+    measured: list[bool] = field(default_factory=list)
+
+
+class PlayerTracker:
+    """The near-player frame stage of ``extract/pipeline.py`` (``name = "player"``).
+
+    ``update`` writes ``player_u``, ``player_v`` (foot pixel as decoded) and ``player_x``,
+    ``player_y`` (court metres) into the frame's row, from the row's ``H`` and ``k1`` (the
+    court stage's); ``finish`` smooths each track over the whole video. ``stats`` counts
+    ``no_court`` (frames without ``H``), ``player_lost`` (frames with ``H`` but no position),
+    ``coasted`` (positions written from the prediction alone), ``tracks`` started,
+    ``detector_runs`` and ``background_resets``. ``last_blobs``, ``last_detection`` and
+    ``last_measurement`` show what the last frame saw (for drawing and debugging).
+    """
+
+    name = "player"
+
+    def __init__(
+        self, config: PlayerConfig | None = None, detector: PlayerDetector | None = None
+    ) -> None:
+        self.config = config or PlayerConfig()
+        self.detector = detector if detector is not None else make_detector(self.config)
+        self.footprint = FOOTPRINTS[self.config.footprint]
+        self.grid = CourtPlaneGrid(self.config.margin, self.config.cell, self.config.node_step)
+        self.stats: dict[str, int] = {
+            "no_court": 0,
+            "player_lost": 0,
+            "coasted": 0,
+            "tracks": 0,
+            "detector_runs": 0,
+            "background_resets": 0,
+        }
+        self._background = CourtPlaneBackground(self.config)
+        self._overlay = OverlayMask()
+        self._maps_key: bytes | None = None
+        self._maps: tuple | None = None
+        self._ekf: FootEKF | None = None
+        self._heading = self.footprint.rest_heading
+        self._last_t = math.nan
+        self._last_frame = -1
+        self._since_measured = 0
+        self._since_detect = 10**9
+        self._segments: list[_Segment] = []
+        self._start_xy = np.zeros(2)
+        self._confirmed = False
+        self._moved_t = -math.inf
+        self._moving_t = -math.inf
+        self._size = (720, 1280)
+        self.last_blobs: list[Detection] = []
+        self.last_detection: Detection | None = None  # the detector's best, when it ran
+        self.last_measurement: Detection | None = None  # what updated the filter
+
+    # --- per frame ---
+
+    def update(self, frame_index: int, t: float, bgr: np.ndarray, row: dict) -> None:
+        if bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8:
+            raise ValueError(f"bgr must be an (H, W, 3) uint8 image, got {bgr.shape} {bgr.dtype}")
+        if frame_index <= self._last_frame:
+            raise ValueError(f"frame_index must increase: {frame_index} after {self._last_frame}")
+        self._last_frame = frame_index
+        row["player_u"], row["player_v"] = _NAN2
+        row["player_x"], row["player_y"] = _NAN2
+        H_list = row.get("H")
+        if H_list is None:
+            self.stats["no_court"] += 1
+            self._drop_track()
+            return
+        H = np.asarray(H_list, dtype=np.float64).reshape(3, 3)
+        k1 = float(row.get("k1", 0.0) or 0.0)
+        height, width = bgr.shape[:2]
+        self._size = (height, width)
+        scale_px = height / _REFERENCE_HEIGHT
+        map_u, map_v, valid = self._maps_for(H, k1, width, height)
+        self._overlay.update(bgr, H)
+        hidden = self._overlay.cells(map_u, map_v)
+        if hidden is not None:
+            valid = valid & ~hidden
+        view = cv2.remap(bgr, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        fg = self._background.foreground(view)
+        fg[~valid] = 0
+        if (fg == 255).sum() > self.config.reset_fraction * max(int(valid.sum()), 1):
+            # The model no longer describes the scene (a wrong H, a lighting jump): restart.
+            self.stats["background_resets"] += 1
+            self._background = CourtPlaneBackground(self.config)
+            self._background.foreground(view)
+            fg[:] = 0
+            self._drop_track()
+        blobs, labels = motion_blobs(
+            fg,
+            valid,
+            view,
+            self._background.image,
+            self.grid,
+            map_u,
+            map_v,
+            self.config,
+            self.config.motion_sigma_px * scale_px,
+        )
+        self.last_blobs = blobs
+
+        dt = t - self._last_t if math.isfinite(self._last_t) else 0.0
+        self._last_t = t
+        F = np.eye(4)
+        if self._ekf is not None:
+            if dt <= 0 or dt > self.config.max_coast_s:
+                self._drop_track()
+            else:
+                F = self._ekf.predict(dt)
+        segment = self._segments[-1] if self._ekf is not None else None
+        if segment is not None:
+            segment.x_pred.append(self._ekf.x.copy())
+            segment.P_pred.append(self._ekf.P.copy())
+            segment.F.append(F)
+
+        measurement = self._associate(H, blobs)
+        self._since_detect += 1
+        lost = self._ekf is None and getattr(self.detector, "runs_while_lost", False)
+        if self._since_detect >= self.config.detect_every or lost:
+            self._since_detect = 0
+            self.stats["detector_runs"] += 1
+            pred_uv = self._predicted_pixel(H, k1, width, height)
+            person_px = self._person_px(H, pred_uv, scale_px)
+            roi = None
+            if self._ekf is not None and pred_uv is not None:
+                u, v = pred_uv
+                roi = (
+                    int(u - 1.2 * person_px),
+                    int(v - 1.4 * person_px),
+                    int(u + 1.2 * person_px),
+                    int(v + 0.4 * person_px),
+                )
+            dets = self.detector.detect(FrameView(bgr, H, k1, blobs, roi, person_px))
+            self.last_detection = dets[0] if dets else None
+            if dets:
+                measurement = self._from_detections(H, dets, blobs, measurement)
+
+        self.last_measurement = measurement
+        if measurement is not None and self._ekf is None:
+            self._start_track(frame_index, t, H, measurement)
+        elif self._ekf is not None:
+            assert segment is not None
+            if measurement is not None:
+                z = self._foot_pixel(H, measurement)
+                self._ekf.update(H, z, measurement.sigma_px)
+                self._since_measured = 0
+            else:
+                self._since_measured += 1
+            segment.frames.append(frame_index)
+            segment.x_filt.append(self._ekf.x.copy())
+            segment.P_filt.append(self._ekf.P.copy())
+            segment.measured.append(measurement is not None)
+            if self._since_measured * max(dt, 1e-3) > self.config.max_coast_s:
+                self._drop_track()
+        hold = None
+        if (
+            self._ekf is not None
+            and measurement is not None
+            and measurement.label > 0
+            and self._confirmed
+            and t - self._moved_t <= self.config.max_hold_s
+        ):
+            # Keep the tracked player out of the background, still or not: MOG2 would
+            # otherwise absorb a player who waits for the serve within seconds.
+            hold = cv2.dilate(
+                (labels == measurement.label).astype(np.uint8), np.ones((5, 5), np.uint8)
+            ).astype(bool)
+        self._background.learn(view, hold)
+        if self._ekf is None:
+            self.stats["player_lost"] += 1
+            return
+        self._update_heading(t)
+        if np.linalg.norm(self._ekf.x[:2] - self._start_xy) > self.config.confirm_m:
+            # A ghost (where a still player was learnt into the background and has left)
+            # never moves: a track that has is a player.
+            self._confirmed = True
+            self._start_xy = self._ekf.x[:2].copy()
+            self._moved_t = t
+        if self._since_measured:
+            self.stats["coasted"] += 1
+        xy = self._ekf.x[:2]
+        uv = _to_decoded(H, k1, width, height, xy[None])[0]
+        row["player_x"], row["player_y"] = float(xy[0]), float(xy[1])
+        row["player_u"], row["player_v"] = float(uv[0]), float(uv[1])
+
+    def _maps_for(self, H: FloatArray, k1: float, width: int, height: int):
+        # A still camera (most frames of a static shot) keeps its maps.
+        key = np.r_[H.ravel(), k1, width, height].tobytes()
+        if key != self._maps_key:
+            self._maps = self.grid.maps(H, k1, width, height)
+            self._maps_key = key
+        assert self._maps is not None
+        return self._maps
+
+    def _foot_xy(self, det: Detection) -> FloatArray:
+        """The foot point of a detection: its near edge moved by the footprint."""
+        offset = float(self.footprint.edge_offset(self._heading))
+        return det.edge_xy + np.array([0.0, offset])
+
+    def _foot_pixel(self, H: FloatArray, det: Detection) -> FloatArray:
+        return apply_homography(H, self._foot_xy(det))
+
+    def _associate(self, H: FloatArray, blobs: list[Detection]) -> Detection | None:
+        """The silhouette nearest the prediction within the gate (squared Mahalanobis)."""
+        if self._ekf is None or not blobs:
+            return None
+        best, best_d2 = None, self.config.gate
+        for det in blobs:
+            d2 = self._ekf.mahalanobis2(H, self._foot_pixel(H, det), det.sigma_px)
+            if d2 < best_d2:
+                best, best_d2 = det, d2
+        return best
+
+    def _from_detections(
+        self,
+        H: FloatArray,
+        dets: list[Detection],
+        blobs: list[Detection],
+        current: Detection | None,
+    ) -> Detection | None:
+        """Which measurement a detector run gives: keeps the tracked silhouette unless the
+        track has gone without one for ``replace_after`` frames; a box detection is replaced
+        by the silhouette under it, whose near edge is sharper."""
+        if self._ekf is not None and (
+            current is not None or self._since_measured < self.config.replace_after
+        ):
+            if current is None:
+                gated = [
+                    d
+                    for d in dets
+                    if self._ekf.mahalanobis2(H, self._foot_pixel(H, d), d.sigma_px)
+                    < self.config.gate
+                ]
+                return gated[0] if gated else None
+            return current
+        best = dets[0]
+        if best.source != "motion":
+            inside = [b for b in blobs if _box_contains(best.box, b.box)]
+            if inside:
+                best = inside[0]
+        if self._ekf is not None:
+            self._drop_track()
+        return best
+
+    def _start_track(self, frame_index: int, t: float, H: FloatArray, det: Detection) -> None:
+        c = self.config
+        xy = self._foot_xy(det)
+        _, J = _projection(H, xy)
+        # Initial position covariance: the measurement's pixel noise mapped onto the court.
+        Jinv = np.linalg.inv(J)
+        P = np.zeros((4, 4))
+        P[:2, :2] = det.sigma_px**2 * Jinv @ Jinv.T
+        P[2:, 2:] = np.eye(2) * 2.0**2  # a player may already be moving at 2 m/s
+        self._ekf = FootEKF(xy, P, c.accel_sigma)
+        self._start_xy = xy.copy()
+        # A still silhouette that a long-learnt model has never seen is no ghost.
+        self._confirmed = self._background.mature
+        self._moved_t = t
+        self._moving_t = -math.inf
+        self._heading = self.footprint.rest_heading
+        self._since_measured = 0
+        self.stats["tracks"] += 1
+        seg = _Segment()
+        seg.frames.append(frame_index)
+        seg.x_pred.append(self._ekf.x.copy())
+        seg.P_pred.append(self._ekf.P.copy())
+        seg.F.append(np.eye(4))
+        seg.x_filt.append(self._ekf.x.copy())
+        seg.P_filt.append(self._ekf.P.copy())
+        seg.measured.append(True)
+        self._segments.append(seg)
+
+    def _drop_track(self) -> None:
+        if self._ekf is not None and self._segments:
+            seg = self._segments[-1]
+            # Drop the trailing unmeasured frames: the track was already gone there.
+            while seg.measured and not seg.measured[-1]:
+                for lst in (
+                    seg.frames,
+                    seg.x_pred,
+                    seg.P_pred,
+                    seg.x_filt,
+                    seg.P_filt,
+                    seg.F,
+                    seg.measured,
+                ):
+                    lst.pop()
+            # A prediction without filtered state (dropped between predict and update).
+            n = len(seg.frames)
+            for lst in (seg.x_pred, seg.P_pred, seg.F):
+                del lst[n:]
+        self._ekf = None
+        self._since_measured = 0
+        self._heading = self.footprint.rest_heading
+
+    def _update_heading(self, t: float) -> None:
+        assert self._ekf is not None
+        vx, vy = self._ekf.x[2:]
+        if math.hypot(vx, vy) > self.footprint.moving_speed:
+            self._heading = math.atan2(vy, vx)
+            self._moving_t = t
+        elif t - self._moving_t > self.footprint.rest_after_s:
+            self._heading = self.footprint.rest_heading
+
+    def _predicted_pixel(self, H: FloatArray, k1: float, width: int, height: int):
+        if self._ekf is None:
+            return None
+        return _to_decoded(H, k1, width, height, self._ekf.x[None, :2])[0]
+
+    def _person_px(self, H: FloatArray, pred_uv, scale_px: float) -> float:
+        """Expected standing height (px) of a player at the prediction or the baseline centre:
+        1.8 m at the court's horizontal scale there."""
+        xy = self._ekf.x[:2] if self._ekf is not None else np.array([0.0, -12.5])
+        try:
+            _, J = _projection(H, xy)
+        except ValueError:
+            return 130.0 * scale_px
+        return float(1.8 * abs(J[0, 0]))
+
+    # --- whole video ---
+
+    def finish(self, tracks: pd.DataFrame) -> pd.DataFrame:
+        """Smooth each track (RTS), bridge short gaps, and rewrite the player columns."""
+        if self._ekf is not None:
+            self._drop_track()
+        out = tracks.copy()
+        if len(out) == 0:
+            return out
+        frame_pos = pd.Series(np.arange(len(out)), index=out["frame"].to_numpy())
+        xy = out[["player_x", "player_y"]].to_numpy(dtype=np.float64).copy()
+        if self.config.smooth:
+            for seg in self._segments:
+                if len(seg.frames) < 2:
+                    continue
+                xs = rts_smooth(
+                    np.array(seg.x_filt),
+                    np.array(seg.P_filt),
+                    np.array(seg.x_pred),
+                    np.array(seg.P_pred),
+                    np.array(seg.F),
+                )
+                pos = frame_pos.reindex(seg.frames).to_numpy()
+                ok = np.isfinite(pos)
+                xy[pos[ok].astype(int)] = xs[ok, :2]
+        xy = self._bridge_gaps(out, xy)
+        has_h = out["H"].notna().to_numpy()
+        xy[~has_h] = np.nan
+        out["player_x"], out["player_y"] = xy[:, 0], xy[:, 1]
+        uv = np.full_like(xy, np.nan)
+        height, width = self._size
+        for i in np.nonzero(np.isfinite(xy).all(axis=1))[0]:
+            H = np.asarray(out["H"].iat[i], dtype=np.float64).reshape(3, 3)
+            k1 = float(out["k1"].iat[i]) if "k1" in out else 0.0
+            uv[i] = _to_decoded(H, k1, width, height, xy[i][None])[0]
+        out["player_u"], out["player_v"] = uv[:, 0], uv[:, 1]
+        self.stats["player_lost"] = int((has_h & ~np.isfinite(xy).all(axis=1)).sum())
+        return out
+
+    def _bridge_gaps(self, tracks: pd.DataFrame, xy: FloatArray) -> FloatArray:
+        """Linear interpolation over gaps of at most ``max_gap_s`` between two positions the
+        player could have covered at ``max_speed``, where every frame between has an ``H``."""
+        t = tracks["t"].to_numpy(dtype=np.float64)
+        has_h = tracks["H"].notna().to_numpy()
+        known = np.isfinite(xy).all(axis=1)
+        idx = np.nonzero(known)[0]
+        out = xy.copy()
+        for a, b in zip(idx[:-1], idx[1:], strict=True):
+            if b - a < 2:
+                continue
+            gap_t = t[b] - t[a]
+            if gap_t > self.config.max_gap_s or not has_h[a : b + 1].all():
+                continue
+            if np.linalg.norm(xy[b] - xy[a]) > self.config.max_speed * gap_t:
+                continue
+            w = ((t[a + 1 : b] - t[a]) / gap_t)[:, None]
+            out[a + 1 : b] = (1 - w) * xy[a] + w * xy[b]
+        return out
+
+
+def _box_contains(outer: FloatArray, inner: FloatArray) -> bool:
+    """Whether ``inner``'s bottom centre lies inside ``outer`` grown by a fifth of its size."""
+    w, h = outer[2] - outer[0], outer[3] - outer[1]
+    u, v = 0.5 * (inner[0] + inner[2]), inner[3]
+    return bool(
+        outer[0] - 0.2 * w <= u <= outer[2] + 0.2 * w and outer[1] <= v <= outer[3] + 0.2 * h
+    )
+
+
+def _to_decoded(H: FloatArray, k1: float, width: int, height: int, xy: FloatArray) -> FloatArray:
+    """Court points (N, 2) -> pixels of the frame as decoded (N, 2)."""
+    return distort(apply_homography(H, xy), k1, width, height, allow_nan=True)
+
+
+# --- running and measuring -------------------------------------------------------------------
+
+
+def track_frames(
+    frames: Iterable[tuple[int, float, np.ndarray, FloatArray | None, float]],
+    config: PlayerConfig | None = None,
+    detector: PlayerDetector | None = None,
+) -> tuple[pd.DataFrame, PlayerTracker]:
+    """Run the stage over ``(frame_index, t, bgr, H or None, k1)`` tuples and ``finish``.
+
+    Returns the tracks (``frame``, ``t``, ``H``, ``k1`` and the player columns) and the
+    tracker (for its ``stats``). For tests, benchmarks and evaluation with known ``H``.
+    """
+    tracker = PlayerTracker(config, detector)
+    rows = []
+    for frame_index, t, bgr, H, k1 in frames:
+        row = {
+            "frame": int(frame_index),
+            "t": float(t),
+            "H": None if H is None else np.asarray(H, dtype=np.float64).ravel().tolist(),
+            "k1": float(k1),
+        }
+        tracker.update(int(frame_index), float(t), bgr, row)
+        rows.append(row)
+    tracks = pd.DataFrame(
+        rows, columns=["frame", "t", "H", "k1", "player_u", "player_v", "player_x", "player_y"]
+    )
+    return tracker.finish(tracks), tracker
+
+
+def evaluate_player(pred_xy: ArrayLikeF, truth_xy: ArrayLikeF) -> dict[str, float]:
+    """Court-position error of a track against the truth, frame by frame.
+
+    ``pred_xy`` and ``truth_xy`` are (N, 2) metres, NaN where there is no position. Frames
+    without a truth position are left out; ``tracked_fraction`` is the share of the rest with
+    a prediction, and ``median_error_m`` / ``p90_error_m`` are over the frames with both
+    (NaN when there are none).
+    """
+    pred = np.asarray(pred_xy, dtype=np.float64)
+    truth = np.asarray(truth_xy, dtype=np.float64)
+    for name, arr in (("pred_xy", pred), ("truth_xy", truth)):
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise ValueError(f"{name} must have shape (N, 2), got {arr.shape}")
+        if np.isinf(arr).any():
+            raise ValueError(f"{name} contains infinite values")
+    if pred.shape != truth.shape:
+        raise ValueError(f"pred_xy {pred.shape} and truth_xy {truth.shape} differ in shape")
+    has_truth = np.isfinite(truth).all(axis=1)
+    if not has_truth.any():
+        raise ValueError("truth_xy has no finite rows to evaluate against")
+    both = has_truth & np.isfinite(pred).all(axis=1)
+    err = np.linalg.norm(pred[both] - truth[both], axis=1)
+    return {
+        "median_error_m": float(np.median(err)) if len(err) else math.nan,
+        "p90_error_m": float(np.percentile(err, 90)) if len(err) else math.nan,
+        "tracked_fraction": float(both.sum() / has_truth.sum()),
+    }
+
+
+def draw_player(
+    bgr: np.ndarray, row: dict, box: FloatArray | None = None, label: str = ""
+) -> np.ndarray:
+    """A copy of ``bgr`` with the player's box, foot point and court position drawn."""
+    out = bgr.copy()
+    scale = out.shape[0] / _REFERENCE_HEIGHT
+    thick = max(1, int(round(2 * scale)))
+    if box is not None and np.isfinite(box).all():
+        p0 = (int(box[0]), int(box[1]))
+        p1 = (int(box[2]), int(box[3]))
+        cv2.rectangle(out, p0, p1, (0, 255, 255), thick)
+    u, v = row.get("player_u", math.nan), row.get("player_v", math.nan)
+    if math.isfinite(u) and math.isfinite(v):
+        cv2.circle(out, (int(round(u)), int(round(v))), max(3, int(5 * scale)), (0, 0, 255), -1)
+        text = f"({row['player_x']:+.2f}, {row['player_y']:+.2f}) m {label}".strip()
+        cv2.putText(
+            out,
+            text,
+            (int(u) + 8, int(v) + int(20 * scale)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.6 * scale,
+            (0, 0, 0),
+            thick + 2,
+            cv2.LINE_AA,
+        )
+        cv2.putText(
+            out,
+            text,
+            (int(u) + 8, int(v) + int(20 * scale)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.6 * scale,
+            (255, 255, 255),
+            thick,
+            cv2.LINE_AA,
+        )
+    else:
+        cv2.putText(
+            out,
+            f"player lost {label}".strip(),
+            (20, int(40 * scale)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.8 * scale,
+            (0, 0, 255),
+            thick,
+            cv2.LINE_AA,
+        )
+    return out
+
+
+def iter_truth_frames(
+    match_dir: Path,
+) -> Iterator[tuple[int, float, np.ndarray, FloatArray | None, float]]:
+    """A synthetic match's frames with the truth ``H`` (``P[:, [0, 1, 3]]``) on its main-camera
+    matchplay frames and None elsewhere, for :func:`track_frames`."""
+    from courtnav.extract.media import iter_frames
+
+    truth = pd.read_parquet(Path(match_dir) / "truth.parquet").set_index("frame")
+    for frame_index, t, bgr in iter_frames(Path(match_dir) / "match.mp4"):
+        H = None
+        if frame_index in truth.index:
+            r = truth.loc[frame_index]
+            if r["scene"] == "matchplay" and r["P"] is not None:
+                P = np.asarray(r["P"], dtype=np.float64).reshape(3, 4)
+                H = P[:, [0, 1, 3]] / P[2, 3]
+        k1 = float(truth.loc[frame_index, "k1"]) if frame_index in truth.index else 0.0
+        yield frame_index, t, bgr, H, k1

@@ -1,0 +1,412 @@
+"""Near-player tracking (extraction step 5): footprint, filter, court-plane view, silhouettes,
+the frame stage on rendered broadcasts, and the real ATP clips where they are present."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from courtnav.errors import UserError
+from courtnav.extract.player import (
+    STANDING,
+    WHEELCHAIR,
+    CourtPlaneGrid,
+    FootEKF,
+    Footprint,
+    HogDetector,
+    PlayerConfig,
+    PlayerTracker,
+    YoloDetector,
+    draw_player,
+    evaluate_player,
+    motion_blobs,
+    rts_smooth,
+    track_frames,
+)
+from courtnav.geometry import (
+    apply_homography,
+    broadcast_camera,
+    distort,
+    invert_homography,
+    look_at,
+    undistort,
+)
+
+W, H_PX = 1280, 720
+
+
+@pytest.fixture(scope="module")
+def camera():
+    return broadcast_camera(W, H_PX, k1=-0.02)
+
+
+# --- configuration and footprint -------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("cell", (0.0, 0.04)),
+        ("cell", (0.08,)),
+        ("margin", -1.0),
+        ("history", 1),
+        ("detect_every", 0),
+        ("detector", "sift"),
+        ("footprint", "skates"),
+        ("gate", 0.0),
+        ("min_area_m2", math.nan),
+        ("background_ratio", 1.5),
+        ("shadow_ratio", (0.9, 0.3)),
+        ("max_area_m2", 0.1),
+    ],
+)
+def test_config_rejects_bad_values(field, value):
+    with pytest.raises(ValueError, match=field):
+        PlayerConfig(**{field: value})
+
+
+def test_yolo_needs_weights_and_ultralytics(tmp_path):
+    with pytest.raises(ValueError, match="yolo_weights"):
+        PlayerConfig(detector="yolo")
+    with pytest.raises(UserError, match="not found"):
+        YoloDetector(tmp_path / "missing.pt")
+    weights = tmp_path / "player.pt"
+    weights.write_bytes(b"not a model")
+    # Either ultralytics is absent (this project's default) or the file is no model.
+    with pytest.raises(UserError, match="ultralytics|cannot load"):
+        YoloDetector(weights)
+
+
+@pytest.mark.parametrize(
+    "heading, expected",
+    [
+        (math.pi / 2, 0.02),  # facing the net: the big wheels' contacts are the near edge
+        (0.0, 0.37),  # side-on: the near wheel is 0.35 m nearer the camera
+        (math.pi, 0.37),
+        (-math.pi / 2, 0.52),  # facing the camera: the casters lead by 0.5 m
+    ],
+)
+def test_wheelchair_footprint_offset(heading, expected):
+    assert float(WHEELCHAIR.edge_offset(heading)) == pytest.approx(expected, abs=1e-9)
+
+
+@given(st.floats(-10, 10))
+def test_footprint_offsets_are_bounded(heading):
+    off = float(WHEELCHAIR.edge_offset(heading))
+    # No contact lies further from the foot point than the casters, sqrt(0.5^2 + 0.17^2).
+    reach = max(math.hypot(a, b) for a, b in WHEELCHAIR.contacts)
+    assert WHEELCHAIR.radius - 1e-9 <= off <= reach + WHEELCHAIR.radius + 1e-9
+    assert float(STANDING.edge_offset(heading)) == pytest.approx(STANDING.radius)
+
+
+def test_footprint_is_batched_and_validated():
+    offsets = WHEELCHAIR.edge_offset(np.linspace(-np.pi, np.pi, 7))
+    assert offsets.shape == (7,)
+    with pytest.raises(ValueError, match="contacts"):
+        Footprint(contacts=(), radius=0.1)
+    with pytest.raises(ValueError, match="radius"):
+        Footprint(contacts=((0.0, 0.0),), radius=-0.1)
+    with pytest.raises(ValueError, match="heading"):
+        WHEELCHAIR.edge_offset(math.nan)
+
+
+# --- the filter ------------------------------------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-8, 8), st.floats(-17, -1))
+def test_measurement_jacobian_matches_finite_differences(camera, x, y):
+    from courtnav.extract.player import _projection
+
+    Hm = camera.H
+    uv, J = _projection(Hm, np.array([x, y]))
+    assert np.allclose(uv, apply_homography(Hm, [x, y]))
+    eps = 1e-5
+    for k in range(2):
+        d = np.zeros(2)
+        d[k] = eps
+        numeric = (
+            apply_homography(Hm, np.array([x, y]) + d) - apply_homography(Hm, np.array([x, y]) - d)
+        ) / (2 * eps)
+        assert np.allclose(J[:, k], numeric, rtol=1e-5, atol=1e-6)
+
+
+def _noisy_track(camera, n=150, sigma=3.0, seed=0):
+    rng = np.random.default_rng(seed)
+    dt = 0.04
+    t = np.arange(n) * dt
+    truth = np.column_stack([-3.0 + 1.5 * t, -14.0 + 0.4 * t])
+    z = apply_homography(camera.H, truth) + rng.normal(0, sigma, (n, 2))
+    return dt, truth, z
+
+
+def test_ekf_follows_a_constant_velocity_player(camera):
+    dt, truth, z = _noisy_track(camera)
+    ekf = FootEKF(truth[0] + [0.3, -0.3], np.diag([0.5, 0.5, 4.0, 4.0]), accel_sigma=1.0)
+    for k in range(1, len(truth)):
+        ekf.predict(dt)
+        ekf.update(camera.H, z[k], 3.0)
+    assert np.linalg.norm(ekf.x[:2] - truth[-1]) < 0.1
+    assert np.allclose(ekf.x[2:], [1.5, 0.4], atol=0.3)
+    assert np.all(np.linalg.eigvalsh(ekf.P) > 0)
+    # The gate: the true position is close, a point 3 m away is not.
+    assert ekf.mahalanobis2(camera.H, apply_homography(camera.H, truth[-1]), 3.0) < 9.0
+    far = apply_homography(camera.H, truth[-1] + [3.0, 0.0])
+    assert ekf.mahalanobis2(camera.H, far, 3.0) > 100.0
+    with pytest.raises(ValueError, match="dt"):
+        ekf.predict(-0.1)
+
+
+def test_rts_smoother_beats_the_filter(camera):
+    dt, truth, z = _noisy_track(camera, sigma=4.0, seed=3)
+    ekf = FootEKF(truth[0], np.diag([0.2, 0.2, 4.0, 4.0]), accel_sigma=1.0)
+    xf, Pf, xp, Pp, F = [ekf.x.copy()], [ekf.P.copy()], [ekf.x.copy()], [ekf.P.copy()], [np.eye(4)]
+    for k in range(1, len(truth)):
+        F.append(ekf.predict(dt))
+        xp.append(ekf.x.copy())
+        Pp.append(ekf.P.copy())
+        ekf.update(camera.H, z[k], 4.0)
+        xf.append(ekf.x.copy())
+        Pf.append(ekf.P.copy())
+    xs = rts_smooth(*(np.array(a) for a in (xf, Pf, xp, Pp, F)))
+    err_f = np.linalg.norm(np.array(xf)[:, :2] - truth, axis=1)[20:].mean()
+    err_s = np.linalg.norm(xs[:, :2] - truth, axis=1)[20:].mean()
+    assert err_s < 0.8 * err_f
+
+
+# --- the court-plane view --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("k1", [0.0, -0.03])
+def test_court_plane_maps_round_trip(k1):
+    cam = broadcast_camera(W, H_PX, k1=k1)
+    grid = CourtPlaneGrid(6.0, (0.08, 0.04))
+    map_u, map_v, valid = grid.maps(cam.H, k1, W, H_PX)
+    assert map_u.shape == grid.shape and valid.any() and not valid.all()
+    rows, cols = np.nonzero(valid)
+    pick = np.linspace(0, len(rows) - 1, 500).astype(int)
+    uv = np.column_stack([map_u[rows[pick], cols[pick]], map_v[rows[pick], cols[pick]]])
+    back = apply_homography(invert_homography(cam.H), undistort(uv, k1, W, H_PX))
+    truth = grid.court_xy(rows[pick], cols[pick])
+    # Interpolating between exactly mapped nodes costs well under a centimetre.
+    assert np.abs(back - truth).max() < 0.01
+    # Cells marked invalid lie outside the frame.
+    r, c = np.nonzero(~valid)
+    seen = distort(
+        apply_homography(cam.H, grid.court_xy(r[::50], c[::50])), k1, W, H_PX, allow_nan=True
+    )
+    inside = (
+        (seen[:, 0] >= 1) & (seen[:, 0] <= W - 2) & (seen[:, 1] >= 1) & (seen[:, 1] <= H_PX - 2)
+    )
+    assert not inside.any()
+
+
+def _blob_mask(grid, map_u, camera, x: float, y: float, shadow_below: float = 0.0):
+    """A fake MOG2 mask of an upright player standing at (x, y): the cells whose image column
+    is within 0.35 m of the foot's, from the foot to 3 m away from the camera (a body smears
+    along its image column in the court plane), with an optional shadow (127) reaching
+    ``shadow_below`` m nearer the camera."""
+    fg = np.zeros(grid.shape, np.uint8)
+    uv = apply_homography(camera.H, [[x, y], [x + 0.35, y]])
+    foot_u, half = uv[0, 0], uv[1, 0] - uv[0, 0]
+    column = np.abs(map_u - foot_u) <= half
+    body = (grid.y >= y) & (grid.y <= y + 3.0)
+    fg[column & body[:, None]] = 255
+    if shadow_below:
+        shadow = (grid.y < y) & (grid.y >= y - shadow_below)
+        fg[column & shadow[:, None]] = 127
+    return fg
+
+
+def test_motion_blobs_find_the_near_edge(camera):
+    config = PlayerConfig()
+    grid = CourtPlaneGrid(config.margin, config.cell)
+    # A pinhole camera, so that the test's image columns are the homography's.
+    map_u, map_v, valid = grid.maps(camera.H, 0.0, W, H_PX)
+    view = np.zeros((*grid.shape, 3), np.uint8)
+    fg = _blob_mask(grid, map_u, camera, 1.2, -14.0, shadow_below=0.6)
+    fg[10:12, 10:12] = 255  # a speck
+    blobs, labels = motion_blobs(fg, valid, view, None, grid, map_u, map_v, config, 3.0)
+    assert len(blobs) == 1
+    (blob,) = blobs
+    # The shadow joins the silhouette but does not move its near edge.
+    assert blob.edge_xy == pytest.approx([1.2, -14.0], abs=0.06)
+    assert labels[grid.shape[0] // 2, 0] == 0 and blob.label > 0
+    u0, v0, u1, v1 = blob.box
+    foot_uv = apply_homography(camera.H, [1.2, -14.0])
+    assert u0 <= foot_uv[0] <= u1 and v1 == pytest.approx(foot_uv[1], abs=2.0)
+    # A silhouette that the bottom of the frame cuts is no measurement.
+    cut = valid.copy()
+    edge_row = int(np.argmin(np.abs(grid.y + 14.0)))
+    cut[edge_row + 1 :] = False
+    assert motion_blobs(fg, cut, view, None, grid, map_u, map_v, config, 3.0)[0] == []
+
+
+def test_evaluate_player_scores_and_validates():
+    truth = np.array([[0.0, -12.0], [1.0, -12.0], [2.0, -13.0], [np.nan, np.nan]])
+    pred = np.array([[0.1, -12.0], [np.nan, np.nan], [2.0, -13.3], [5.0, 5.0]])
+    res = evaluate_player(pred, truth)
+    assert res["tracked_fraction"] == pytest.approx(2 / 3)
+    assert res["median_error_m"] == pytest.approx(0.2)
+    assert res["p90_error_m"] == pytest.approx(0.1 + 0.9 * 0.2)
+    assert math.isnan(evaluate_player(np.full((2, 2), np.nan), truth[:2])["median_error_m"])
+    with pytest.raises(ValueError, match="pred_xy"):
+        evaluate_player(pred[:, :1], truth)
+    with pytest.raises(ValueError, match="shape"):
+        evaluate_player(pred[:2], truth)
+    with pytest.raises(ValueError, match="no finite"):
+        evaluate_player(pred, np.full_like(truth, np.nan))
+
+
+# --- the frame stage -------------------------------------------------------------------------
+
+
+def test_stage_without_court_writes_nan_and_counts():
+    tracker = PlayerTracker()
+    assert tracker.name == "player"
+    row = {"H": None, "k1": 0.0}
+    tracker.update(0, 0.0, np.zeros((H_PX, W, 3), np.uint8), row)
+    assert all(math.isnan(row[c]) for c in ("player_u", "player_v", "player_x", "player_y"))
+    assert tracker.stats["no_court"] == 1
+    with pytest.raises(ValueError, match="frame_index"):
+        tracker.update(0, 0.04, np.zeros((H_PX, W, 3), np.uint8), {"H": None})
+    with pytest.raises(ValueError, match="bgr"):
+        tracker.update(1, 0.04, np.zeros((H_PX, W), np.uint8), {"H": None})
+
+
+def _render_sequence(style: str, n: int, pan_deg: float, move: bool, seed: int = 0):
+    """Frames of a near player driving across the baseline (or sitting still) under a main
+    camera that pans about its centre, with the exact H, k1 and truth foot points."""
+    render = pytest.importorskip("courtnav.synth.render")
+    base = broadcast_camera(W, H_PX, distance=20.0, height_m=10.0, hfov_deg=42.0, k1=-0.015)
+    renderer = render.MatchplayRenderer(style, W, H_PX, seed)
+    frames, truth = [], []
+    for i in range(n):
+        t = i / 25.0
+        if move:
+            # Drives forward along +x, then turns to face the net and waits.
+            x = -2.5 + 1.6 * min(t, 2.0)
+            heading = 0.0 if t < 2.0 else math.pi / 2
+            speed = 1.6 if t < 2.0 else 0.0
+        else:
+            x, heading, speed = 0.8, math.pi / 2, 0.0
+        players = np.array([[x, -13.8, heading, speed, 0.0], [0.5, 13.0, -math.pi / 2, 0, 0]])
+        state = render.FrameState(
+            t, np.full(3, np.nan), np.full(3, np.nan), players, np.zeros(2), np.ones(2)
+        )
+        angle = math.radians(pan_deg) * i / max(n - 1, 1)
+        target = np.array([20.0 * math.sin(angle), -4.0, 0.0])
+        cam = look_at(base.centre, target, 42.0, W, H_PX, k1=-0.015)
+        frames.append((i, t, renderer.render(cam, state).image, cam.H, cam.k1))
+        truth.append([x, -13.8])
+    return frames, np.array(truth)
+
+
+def test_court_plane_background_ignores_a_pan():
+    frames, _ = _render_sequence("olympic_blue", 12, pan_deg=3.0, move=False)
+    tracker = PlayerTracker()
+    fractions = []
+    for i, t, bgr, Hm, k1 in frames:
+        tracker.update(i, t, bgr, {"H": Hm.ravel().tolist(), "k1": k1})
+        if i:
+            mu, mv, valid = tracker._maps
+            view = cv2.remap(bgr, mu, mv, cv2.INTER_LINEAR)
+            fg = tracker._background.foreground(view)
+            fractions.append(float((fg[valid] == 255).mean()))
+    # The camera turned by 3 degrees (about 90 px), yet the court stays background.
+    assert max(fractions) < 0.01
+
+
+def test_tracker_follows_a_rendered_player():
+    frames, truth = _render_sequence("olympic_blue", 70, pan_deg=2.0, move=True)
+    tracks, tracker = track_frames(frames, PlayerConfig())
+    pred = tracks[["player_x", "player_y"]].to_numpy()
+    res = evaluate_player(pred[5:], truth[5:])
+    assert res["tracked_fraction"] > 0.85
+    assert res["median_error_m"] < 0.25
+    assert tracker.stats["tracks"] >= 1
+    # The pixels written are the court position seen through each frame's H and lens.
+    i = int(np.nonzero(np.isfinite(pred[:, 0]))[0][-1])
+    _, _, _, Hm, k1 = frames[i]
+    uv = distort(apply_homography(Hm, pred[i]), k1, W, H_PX)
+    assert uv == pytest.approx(tracks[["player_u", "player_v"]].to_numpy()[i], abs=1e-6)
+    img = draw_player(frames[i][2], tracks.iloc[i].to_dict(), label="test")
+    assert img.shape == frames[i][2].shape and (img != frames[i][2]).any()
+
+
+def test_finish_bridges_short_gaps():
+    frames, truth = _render_sequence("olympic_blue", 40, pan_deg=0.0, move=True)
+    # Three frames lose the court in the middle of the drive: the stage has no H there, so it
+    # cannot write a position, and the track before and after is one gap apart.
+    gap = {20, 21, 22}
+    blanked = [(i, t, bgr, None if i in gap else Hm, k1) for i, t, bgr, Hm, k1 in frames]
+    tracks, _ = track_frames(blanked, PlayerConfig())
+    assert tracks.loc[tracks["frame"].isin(gap), "player_x"].isna().all()
+    # With the H back, the same gap of measurements is bridged.
+    tracker = PlayerTracker(PlayerConfig())
+    rows = []
+    for i, t, bgr, Hm, k1 in frames:
+        row = {"frame": i, "t": t, "H": Hm.ravel().tolist(), "k1": k1}
+        tracker.update(i, t, np.zeros_like(bgr) if i in gap else bgr, row)
+        rows.append(row)
+    import pandas as pd
+
+    tracks = pd.DataFrame(rows)
+    tracks.loc[tracks["frame"].isin(gap), ["player_x", "player_y"]] = np.nan
+    out = tracker.finish(tracks)
+    bridged = out.loc[out["frame"].isin(gap), ["player_x", "player_y"]].to_numpy()
+    assert np.isfinite(bridged).all()
+    assert np.abs(bridged - truth[sorted(gap)]).max() < 0.5
+
+
+# --- real broadcasts -------------------------------------------------------------------------
+
+
+def _real_clip(real, clip_name: str):
+    from courtnav.geometry import KEYPOINT_NAMES, KEYPOINTS, fit_homography
+
+    tennis = real / "tennis"
+    court = json.loads((tennis / "court_labels.json").read_text())
+    labels = json.loads((tennis / "player_labels.json").read_text())["frames"]
+    entry = next(e for e in court["frames"] if e["clip"].endswith(clip_name))
+    uv = np.array([entry["keypoints"][name] for name in KEYPOINT_NAMES])
+    # court_xy in the labels: this plain homography on the seen pixels (no lens term).
+    H = fit_homography(KEYPOINTS, uv, ransac=False)
+    rows = [f for f in labels if f["clip"] == entry["clip"]]
+    return real / entry["clip"], H, rows
+
+
+@pytest.mark.real
+def test_hog_finds_a_standing_player_on_a_real_frame(real):
+    from courtnav.extract.media import iter_frames
+    from courtnav.extract.player import FrameView, _projection
+
+    path, H, rows = _real_clip(real, "atp_vienna_a.mp4")
+    label = next(f for f in rows if f["frame_index"] == 30)
+    bgr = next(img for i, _, img in iter_frames(path) if i == 30)
+    _, J = _projection(H, np.array(label["court_xy"]))
+    dets = HogDetector().detect(FrameView(bgr, H, 0.0, [], None, 1.8 * abs(J[0, 0])))
+    errors = [np.linalg.norm(d.edge_xy - label["court_xy"]) for d in dets]
+    assert errors and min(errors) < 0.6
+
+
+@pytest.mark.real
+@pytest.mark.slow
+def test_tracker_on_a_real_clip(real):
+    from courtnav.extract.media import iter_frames
+
+    path, H, rows = _real_clip(real, "atp_vienna_a.mp4")
+    frames = ((i, t, bgr, H, 0.0) for i, t, bgr in iter_frames(path))
+    tracks, _ = track_frames(frames, PlayerConfig(footprint="standing"))
+    by_frame = tracks.set_index("frame")
+    rows = [f for f in rows if f["court_xy"] is not None]
+    pred = by_frame.loc[[f["frame_index"] for f in rows], ["player_x", "player_y"]].to_numpy()
+    res = evaluate_player(pred, np.array([f["court_xy"] for f in rows]))
+    assert res["tracked_fraction"] > 0.8
+    assert res["median_error_m"] < 0.5
