@@ -150,6 +150,8 @@ def evaluate_match(match: Path, config: PlayerConfig) -> dict:
     height = json.loads((match / "meta.json").read_text())["spec"]["height"]
     matchplay = (truth["scene"] == "matchplay").to_numpy()
     in_view = matchplay & (truth["near_v"].to_numpy() <= height - 1)
+    if not in_view.any():
+        return {"foot_out_of_view": 1.0, "stats": tracker.stats}
     result = evaluate_player(
         tracks[["player_x", "player_y"]].to_numpy()[in_view],
         truth[["near_x", "near_y"]].to_numpy()[in_view],

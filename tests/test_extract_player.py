@@ -248,6 +248,48 @@ def test_motion_blobs_find_the_near_edge(camera):
     assert motion_blobs(fg, cut, view, None, grid, map_u, map_v, config, 3.0)[0] == []
 
 
+def test_motion_blobs_drop_streaks_and_ghosts(camera):
+    config = PlayerConfig()
+    grid = CourtPlaneGrid(config.margin, config.cell)
+    map_u, map_v, valid = grid.maps(camera.H, 0.0, W, H_PX)
+    fg = _blob_mask(grid, map_u, camera, -1.0, -13.0)
+    # A court line's edge under a drifting view: long, one cell wide.
+    line = np.argmin(np.abs(grid.x - 3.0))
+    fg[(grid.y > -15.0) & (grid.y < -9.0), line] = 255
+    court = np.full((*grid.shape, 3), (150, 90, 40), np.uint8)
+    player = court.copy()
+    player[fg == 255] = (30, 30, 200)
+    # In the view the player is there: a real silhouette, not a streak.
+    blobs, _ = motion_blobs(fg, valid, player, court, grid, map_u, map_v, config, 3.0)
+    assert len(blobs) == 1 and blobs[0].edge_xy[0] == pytest.approx(-1.0, abs=0.1)
+    # The same mask where the view shows plain court and the background the learnt player:
+    # the hole a player leaves behind, no measurement.
+    ghosts, _ = motion_blobs(fg, valid, court, player, grid, map_u, map_v, config, 3.0)
+    assert ghosts == []
+
+
+def test_overlay_mask_finds_a_screen_fixed_graphic():
+    from courtnav.extract.player import OverlayMask
+
+    frames, _ = _render_sequence("olympic_blue", 16, pan_deg=6.0, move=False)
+    overlay = OverlayMask()
+    for _, _, bgr, Hm, _ in frames:
+        img = bgr.copy()
+        cv2.rectangle(img, (60, 560), (420, 680), (20, 20, 20), -1)
+        cv2.putText(
+            img, "SCORE 6-4 3-2", (75, 635), cv2.FONT_HERSHEY_SIMPLEX, 1.2, (255, 255, 255), 3
+        )
+        overlay.update(img, Hm)
+    grid = CourtPlaneGrid(6.0, (0.08, 0.04))
+    map_u, map_v, valid = grid.maps(frames[-1][3], frames[-1][4], W, H_PX)
+    hidden = overlay.cells(map_u, map_v)
+    assert hidden is not None
+    in_box = valid & (map_u > 80) & (map_u < 400) & (map_v > 580) & (map_v < 660)
+    elsewhere = valid & ((map_u > 600) | (map_v < 450))
+    assert hidden[in_box].mean() > 0.8
+    assert hidden[elsewhere].mean() < 0.02
+
+
 def test_evaluate_player_scores_and_validates():
     truth = np.array([[0.0, -12.0], [1.0, -12.0], [2.0, -13.0], [np.nan, np.nan]])
     pred = np.array([[0.1, -12.0], [np.nan, np.nan], [2.0, -13.3], [5.0, 5.0]])

@@ -40,8 +40,9 @@ def imitation(
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda msg: None) if as_json else (lambda msg: typer.echo(msg, err=True))
     try:
-        results = run_table(dataset, list(range(seeds)), TrainConfig(steps=steps), chosen,
-                            progress=say)
+        results = run_table(
+            dataset, list(range(seeds)), TrainConfig(steps=steps), chosen, progress=say
+        )
     except ValueError as exc:
         raise UserError(str(exc)) from exc
     summary = summarise(results)

@@ -10,35 +10,41 @@ that makes background subtraction work under a panning camera:
    lens term ``k1`` (``cv2.remap``). A broadcast camera pans, tilts and zooms about a fixed
    centre, so every *static* point of the scene, on the ground or not, keeps its cell from
    frame to frame: the camera's motion is compensated exactly, with no image registration.
-   Only moving things (players, ball) and image-fixed overlays change in this view.
-2. **Background subtraction**: OpenCV's MOG2 on the court-plane view (shadows are labelled and
-   left out of the silhouette). Connected components of the foreground are the candidate
-   players (``motion_blobs``). In this view a player's body smears away from the camera and
-   the point of the silhouette nearest the camera is where the player meets the ground.
-3. **Foot-point rule**: the near edge of the silhouette is the nearest ground contact, not
-   the foot point. The truth foot point of a wheelchair is the midpoint of the big wheels'
-   contacts; its casters and the near wheel of a chair seen side-on touch the ground up to
-   0.5 m nearer the camera. :class:`Footprint` holds the ground contacts in the player's own
-   frame, and the heading (the velocity's direction for a moving chair, facing the net when it
-   stands still) says how far behind the near edge the foot point lies. A standing player's
-   footprint is a disc around the foot point.
-4. **Detector** every ``detect_every`` frames, or every frame while nothing is tracked:
-   ``"motion"`` (the plausible foreground components anywhere in the near half), ``"hog"``
-   (OpenCV's default people detector in a region around the prediction, or over the near half
-   while searching) or ``"yolo"`` (ultralytics with the user's weights file; optional). A
-   detection starts a track, or replaces one that has had no measurement for a while.
+   Only moving things (players, ball) and graphics fixed to the screen change in this view;
+   the latter are found (:class:`OverlayMask`, and tracks that stay put on the screen while
+   the court moves) and masked out.
+2. **Background subtraction**: OpenCV's MOG2 on the court-plane view. It learns everywhere but
+   under the tracked player (a player waiting for the serve would be absorbed in seconds).
+   Connected components of the foreground are the candidates (:func:`motion_blobs`); ghosts
+   (where a learnt player left), thin streaks and shadows (MOG2's and a chromaticity test)
+   are left out. In this view a body smears away from the camera along its image column,
+   and the silhouette's point nearest the camera, below the body's median image column, is
+   where the player meets the ground.
+3. **Foot-point rule**: that near edge is the nearest ground contact, not the foot point. The
+   truth foot point of a wheelchair is the midpoint of the big wheels' contacts; the near
+   wheel of a chair seen side-on and the casters of one facing the camera touch the ground up
+   to 0.53 m nearer. :class:`Footprint` holds the contacts in the player's own frame, and the
+   heading (the direction of travel while the chair moves, facing the net a second after it
+   stops) says how far behind the near edge the foot point lies. Measured on the dev renders
+   with the true heading, this rule's median error is 0.12-0.18 m; with the heading from
+   the filter's velocity 0.12-0.25 m. A standing player's footprint is a 0.1 m disc.
+4. **Detector** every ``detect_every`` frames (every frame while nothing is tracked, if it is
+   cheap): ``"motion"`` (the plausible silhouettes anywhere in the near half), ``"hog"``
+   (OpenCV's default people detector around the prediction, over the near half while
+   searching) or ``"yolo"`` (ultralytics with the user's weights file; an optional extra). A
+   detection starts a track, or replaces one that has gone without a measurement.
 5. **EKF** (:class:`FootEKF`): state court position and velocity of the foot point under a
    constant-velocity model with white acceleration noise; the measurement is the foot point in
    the undistorted image, ``h(x) = pi(H (x, y, 1))``, linearised with the Jacobian of the
    projection. Candidates are gated by their Mahalanobis distance in pixels.
-6. **Whole-video pass** (``finish``): a Rauch-Tung-Striebel smoother over each track, short
-   gaps between tracks bridged by interpolation when the player could have covered them.
+6. **Whole video** (``finish``): a Rauch-Tung-Striebel smoother over each track; short gaps
+   between tracks are bridged when the player could have covered them.
 
-Default detector: ``"motion"``, chosen by measurement (bench/bench_player.py, report of issue
-5): on the rendered dev styles it tracks a larger share of matchplay frames at a lower error
-than ``"hog"``, whose pedestrian model misses most seated wheelchair players and whose
-region search costs several times more per frame. On the real ATP clips (standing players)
-HOG finds the players well; see the report for the figures.
+Default detector ``"motion"``, chosen by measurement (bench/bench_player.py): on rendered
+matches (seated players) HOG finds the near player within 0.75 m in 9 % of frames searching
+the near half (96 ms a run) and 15 % searching around him (14 ms); on the real ATP clips
+(standing players) its best box is right in 37-51 % of frames, but as the tracker's detector
+it locks onto line judges and ball kids (median 4.4 m there, against 0.7 m for motion).
 
 Pixels written into the track rows are of the frame as decoded (``k1`` applied), court
 positions in metres (DESIGN.md's court frame).
@@ -178,15 +184,18 @@ class PlayerConfig:
 
     Background: MOG2's ``history``, ``var_threshold``, ``background_ratio`` and
     ``shadow_threshold``; it learns every ``learn_every`` frames, never where the tracked
-    player is once the track is ``confirmed`` (it has moved ``confirm_m``, or started on a
-    mature model) and for at most ``max_hold_s`` after it last moved. ``reset_fraction`` of
-    the view in the foreground at once means the model no longer fits (a wrong ``H``, a
-    lighting jump): it restarts. Extra shadow test: ``shadow_ratio`` (low, high) brightness
-    and ``shadow_chroma`` / ``shadow_chroma_rel`` colour tolerance (see ``_shadow_like``).
+    player is once the track is confirmed (it has moved ``confirm_m`` on the court and
+    ``confirm_px`` on the screen, or started on a mature model), for at most ``max_hold_s``
+    after it last moved. ``reset_fraction`` of the view in the foreground at once means the
+    model no longer fits (a wrong ``H``, a lighting jump): it restarts. Extra shadow test:
+    ``shadow_ratio`` (low, high) brightness and ``shadow_chroma`` / ``shadow_chroma_rel``
+    colour tolerance (see ``_shadow_like``).
 
     Silhouettes: ``min_area_m2`` / ``max_area_m2`` of the solid part in the court plane,
-    ``min_length_m`` along the court, ``core_half_width_m`` either side of the body's image
-    column where the near edge is looked for, ``min_edge_cells`` cells a row needs to count.
+    ``min_length_m`` along the court, ``min_width_m`` across it (the median row),
+    ``core_half_width_m`` either side of the body's image
+    column where the near edge is looked for, ``min_edge_cells`` cells a row needs to count,
+    ``ghost_ratio`` (see ``_is_ghost``).
 
     Detector: ``detector`` (``DETECTORS``), ``detect_every`` frames, ``yolo_weights`` (a
     path, for ``"yolo"``), ``hog_threshold`` (SVM margin), ``hog_bottom`` fraction of a HOG
@@ -196,8 +205,8 @@ class PlayerConfig:
     EKF: ``accel_sigma`` (m/s^2), ``motion_sigma_px`` / ``box_sigma_px`` the measurement
     noise of a silhouette's and of a detector box's foot point, ``gate`` (squared Mahalanobis
     distance, 2 dof), ``max_coast_s`` without a measurement before the track is dropped (its
-    prediction is written meanwhile), ``replace_after`` frames without a measurement after
-    which a detection elsewhere takes over. Whole video: ``smooth`` (RTS), ``max_gap_s`` and
+    prediction is written meanwhile), ``replace_after_s`` without a measurement after which
+    a detection elsewhere takes over. Whole video: ``smooth`` (RTS), ``max_gap_s`` and
     ``max_speed`` (m/s) for bridging gaps.
     """
 
@@ -216,7 +225,9 @@ class PlayerConfig:
     min_area_m2: float = 0.5
     max_area_m2: float = 25.0
     min_length_m: float = 1.5
+    min_width_m: float = 0.17
     core_half_width_m: float = 0.5
+    ghost_ratio: float = 0.8
     min_edge_cells: int = 2
     detector: DetectorName = "motion"
     detect_every: int = 10
@@ -225,12 +236,15 @@ class PlayerConfig:
     hog_bottom: float = 0.11
     footprint: str = "wheelchair"
     accel_sigma: float = 4.0
-    motion_sigma_px: float = 3.0
+    motion_sigma_px: float = 4.0
     box_sigma_px: float = 6.0
     gate: float = 25.0
     max_coast_s: float = 1.0
-    replace_after: int = 10
+    replace_after_s: float = 0.4
     confirm_m: float = 0.5
+    confirm_px: float = 12.0
+    fixed_s: float = 1.0
+    fixed_px: float = 8.0
     max_hold_s: float = 15.0
     smooth: bool = True
     max_gap_s: float = 0.6
@@ -255,9 +269,15 @@ class PlayerConfig:
             "max_gap_s",
             "hog_bottom",
             "min_length_m",
+            "min_width_m",
             "confirm_m",
+            "confirm_px",
+            "fixed_s",
+            "fixed_px",
             "core_half_width_m",
+            "ghost_ratio",
             "max_hold_s",
+            "replace_after_s",
         )
         for name in positive:
             value = getattr(self, name)
@@ -286,7 +306,6 @@ class PlayerConfig:
             ("history", 2),
             ("detect_every", 1),
             ("min_edge_cells", 1),
-            ("replace_after", 1),
             ("learn_every", 1),
         ):
             value = getattr(self, name)
@@ -456,26 +475,30 @@ class OverlayMask:
         self._ref_H: FloatArray | None = None
         self._score: NDArray[np.float32] | None = None
         self._mask: NDArray[np.uint8] | None = None
+        self._boxes: NDArray[np.uint8] | None = None  # screen-fixed tracks' boxes, for good
 
     def update(self, bgr: NDArray[np.uint8], H: FloatArray) -> None:
         height, width = bgr.shape[:2]
         size = (max(8, int(width * self.scale)), max(8, int(height * self.scale)))
-        grey = cv2.cvtColor(
-            cv2.resize(bgr, size, interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2GRAY
-        ).astype(np.float32)
-        if self._ref is None or self._ref.shape != grey.shape or self._ref_H is None:
-            self._ref, self._ref_H = grey, H.copy()
-            self._score = np.zeros_like(grey)
+
+        def thumbnail() -> NDArray[np.float32]:
+            small = cv2.resize(bgr, size, interpolation=cv2.INTER_AREA)
+            return cv2.cvtColor(small, cv2.COLOR_BGR2GRAY).astype(np.float32)
+
+        if self._ref is None or self._ref.shape != size[::-1] or self._ref_H is None:
+            self._ref, self._ref_H = thumbnail(), H.copy()
+            if self._score is None or self._score.shape != self._ref.shape:
+                self._score = np.zeros_like(self._ref)
             return
+        # Only frames that the camera has moved enough since the reference are looked at
+        # (a still camera costs nothing here).
         G = H @ np.linalg.inv(self._ref_H)
         centre = np.array([(width - 1) / 2, (height - 1) / 2, 1.0])
         moved = G @ centre
-        if moved[2] <= 0:
-            self._ref, self._ref_H = grey, H.copy()
-            return
-        shift = float(np.hypot(*(moved[:2] / moved[2] - centre[:2])))
+        shift = float(np.hypot(*(moved[:2] / moved[2] - centre[:2]))) if moved[2] > 0 else math.inf
         if shift < self.min_shift_px:
             return
+        grey = thumbnail()
         if shift > 0.25 * width:  # a cut, not a pan
             self._ref, self._ref_H = grey, H.copy()
             return
@@ -484,17 +507,36 @@ class OverlayMask:
             self._ref, S @ G @ np.linalg.inv(S), size, flags=cv2.INTER_LINEAR, borderValue=-1000.0
         )
         fixed = np.abs(grey - self._ref) < self.same
-        carried = np.abs(grey - warped) > self.diff
+        # Where the reference does not reach (the side the camera turned to) says nothing.
+        carried = (np.abs(grey - warped) > self.diff) & (warped > -500.0)
         evidence = (fixed & carried).astype(np.float32)
         assert self._score is not None
         # Slowly: a camera that follows a player keeps him fixed on the screen for a while
         # too, but only an overlay stays fixed through pan after pan.
         self._score = (1 - self.rate) * self._score + self.rate * evidence
         mask = (self._score > 0.5).astype(np.uint8)
-        # The overlay's plain box has no edges to give evidence: close it from its outline.
+        # The plain inside of a graphic's box has no edges to give evidence: graphics are
+        # boxes, so each group of evidence stands for its bounding box.
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
-        self._mask = cv2.dilate(mask, np.ones((3, 3), np.uint8)) if mask.any() else None
+        n, _, stats, _ = cv2.connectedComponentsWithStats(mask)
+        for x, y, w, h, _ in stats[1:]:
+            if w * h < 0.2 * mask.size:
+                mask[y : y + h, x : x + w] = 1
+        mask = cv2.dilate(mask, np.ones((3, 3), np.uint8))
+        if self._boxes is not None and self._boxes.shape == mask.shape:
+            mask |= self._boxes
+        self._mask = mask if mask.any() else None
         self._ref, self._ref_H = grey, H.copy()
+
+    def add_box(self, box: FloatArray, shape: tuple[int, int]) -> None:
+        """Mark a frame-pixel box ``(u0, v0, u1, v1)`` of a ``shape`` (height, width) frame
+        as an overlay for good (a track found fixed to the screen)."""
+        size = (max(8, int(shape[1] * self.scale)), max(8, int(shape[0] * self.scale)))
+        if self._boxes is None or self._boxes.shape != size[::-1]:
+            self._boxes = np.zeros(size[::-1], np.uint8)
+        u0, v0, u1, v1 = (np.asarray(box, dtype=np.float64) * self.scale).tolist()
+        self._boxes[max(0, int(v0) - 1) : int(v1) + 2, max(0, int(u0) - 1) : int(u1) + 2] = 1
+        self._mask = self._boxes.copy() if self._mask is None else self._mask | self._boxes
 
     def cells(
         self, map_u: NDArray[np.float32], map_v: NDArray[np.float32]
@@ -592,6 +634,32 @@ def _shadow_like(
     return (ratio >= lo) & (ratio <= hi) & (shift <= tolerance)
 
 
+def _is_ghost(
+    view: NDArray[np.uint8],
+    background: NDArray[np.uint8],
+    mask: NDArray[np.bool_],
+    config: PlayerConfig,
+) -> bool:
+    """Whether a foreground component is a ghost: the hole a still player leaves in the
+    background when he moves off after the model had learnt him.
+
+    A real object's outline has edges in the current view; a ghost's outline has them in the
+    background image (the learnt player) and hardly in the view (plain court). So a ghost's
+    mean gradient along its outline is below ``ghost_ratio`` of the background's there.
+    """
+    outline = mask & ~cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    if outline.sum() < 8:
+        return False
+
+    def edges(img: NDArray[np.uint8]) -> float:
+        grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(np.float32)
+        gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)
+        gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)
+        return float(np.hypot(gx, gy)[outline].mean())
+
+    return edges(view) < config.ghost_ratio * edges(background)
+
+
 def _column_at(row_u: NDArray[np.float32], u: float) -> float:
     """The fractional index along a grid row whose image column is ``u`` (clamped)."""
     return float(np.interp(u, row_u, np.arange(len(row_u), dtype=np.float64)))
@@ -617,7 +685,8 @@ def motion_blobs(
     (MOG2's and :func:`_shadow_like`'s). A silhouette
     whose near edge touches the edge of the frame is dropped: its contact may be out of view;
     one shorter than ``min_length_m`` along the court (a standing or seated body smears over
-    metres away from the camera) is a patch of the ground, not a player.
+    metres away from the camera) is a patch of the ground, and one narrower than
+    ``min_width_m`` a streak, not a player.
     """
     union = ((fg > 0) & valid).astype(np.uint8)
     # A player in a shirt the colour of the court breaks up into specks: closing joins them
@@ -630,15 +699,20 @@ def motion_blobs(
     for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] * cell_area >= config.min_area_m2)[0] + 1:
         x0, y0, w, h = (int(v) for v in stats[k, :4])
         sub = labels[y0 : y0 + h, x0 : x0 + w] == k
-        solid = sub & (fg[y0 : y0 + h, x0 : x0 + w] == 255)
+        crop = (slice(y0, y0 + h), slice(x0, x0 + w))
+        solid = sub & (fg[crop] == 255)
         if background is not None:
-            box = (slice(y0, y0 + h), slice(x0, x0 + w))
-            solid &= ~_shadow_like(view[box], background[box], config)
+            solid &= ~_shadow_like(view[crop], background[crop], config)
         area = float(solid.sum()) * cell_area
         if not config.min_area_m2 <= area <= config.max_area_m2:
             continue
         rr, cc = np.nonzero(solid)
         if (rr.max() - rr.min() + 1) * grid.dy < config.min_length_m:
+            continue
+        widths = solid.sum(axis=1)
+        if np.median(widths[widths > 0]) * grid.dx < config.min_width_m:
+            continue  # a thin streak: a court line's edge under a drifting view, a racket
+        if background is not None and _is_ghost(view[crop], background[crop], sub, config):
             continue
         us, vs = map_u[rr + y0, cc + x0], map_v[rr + y0, cc + x0]
         # A body is upright in the image, and its median image column is where the player
@@ -946,7 +1020,8 @@ class PlayerTracker:
     court stage's); ``finish`` smooths each track over the whole video. ``stats`` counts
     ``no_court`` (frames without ``H``), ``player_lost`` (frames with ``H`` but no position),
     ``coasted`` (positions written from the prediction alone), ``tracks`` started,
-    ``detector_runs`` and ``background_resets``. ``last_blobs``, ``last_detection`` and
+    ``detector_runs``, ``background_resets`` and ``overlays`` (tracks found fixed to the
+    screen, masked out from then on). ``last_blobs``, ``last_detection`` and
     ``last_measurement`` show what the last frame saw (for drawing and debugging).
     """
 
@@ -966,6 +1041,7 @@ class PlayerTracker:
             "tracks": 0,
             "detector_runs": 0,
             "background_resets": 0,
+            "overlays": 0,
         }
         self._background = CourtPlaneBackground(self.config)
         self._overlay = OverlayMask()
@@ -975,10 +1051,12 @@ class PlayerTracker:
         self._heading = self.footprint.rest_heading
         self._last_t = math.nan
         self._last_frame = -1
-        self._since_measured = 0
+        self._measured_t = -math.inf
         self._since_detect = 10**9
         self._segments: list[_Segment] = []
         self._start_xy = np.zeros(2)
+        self._start_uv = np.zeros(2)
+        self._screen = []
         self._confirmed = False
         self._moved_t = -math.inf
         self._moving_t = -math.inf
@@ -997,16 +1075,42 @@ class PlayerTracker:
         self._last_frame = frame_index
         row["player_u"], row["player_v"] = _NAN2
         row["player_x"], row["player_y"] = _NAN2
-        H_list = row.get("H")
-        if H_list is None:
+        if row.get("H") is None:
+            # No court (a cutaway, or the court stage lost it): nothing to measure or write.
+            # A track survives a short loss; the next prediction spans the gap.
             self.stats["no_court"] += 1
-            self._drop_track()
             return
-        H = np.asarray(H_list, dtype=np.float64).reshape(3, 3)
+        H = np.asarray(row["H"], dtype=np.float64).reshape(3, 3)
         k1 = float(row.get("k1", 0.0) or 0.0)
         height, width = bgr.shape[:2]
         self._size = (height, width)
-        scale_px = height / _REFERENCE_HEIGHT
+
+        view, fg, valid, map_u, map_v = self._court_plane(bgr, H, k1)
+        sigma = self.config.motion_sigma_px * height / _REFERENCE_HEIGHT
+        blobs, labels = motion_blobs(
+            fg, valid, view, self._background.image, self.grid, map_u, map_v, self.config, sigma
+        )
+        self.last_blobs = blobs
+        F = self._predict(t)
+        measurement = self._measure(t, bgr, H, k1, blobs)
+        self.last_measurement = measurement
+        self._correct(frame_index, t, H, measurement, F)
+        self._background.learn(view, self._hold(t, labels, measurement))
+
+        if self._ekf is None:
+            self.stats["player_lost"] += 1
+            return
+        if t > self._measured_t:
+            self.stats["coasted"] += 1
+        xy = self._ekf.x[:2]
+        uv = _to_decoded(H, k1, width, height, xy[None])[0]
+        row["player_x"], row["player_y"] = float(xy[0]), float(xy[1])
+        row["player_u"], row["player_v"] = float(uv[0]), float(uv[1])
+
+    def _court_plane(self, bgr: NDArray[np.uint8], H: FloatArray, k1: float):
+        """The frame's court-plane view and MOG2's mask of it (overlays and cells outside the
+        frame masked out): ``(view, fg, valid, map_u, map_v)``."""
+        height, width = bgr.shape[:2]
         map_u, map_v, valid = self._maps_for(H, k1, width, height)
         self._overlay.update(bgr, H)
         hidden = self._overlay.cells(map_u, map_v)
@@ -1022,102 +1126,128 @@ class PlayerTracker:
             self._background.foreground(view)
             fg[:] = 0
             self._drop_track()
-        blobs, labels = motion_blobs(
-            fg,
-            valid,
-            view,
-            self._background.image,
-            self.grid,
-            map_u,
-            map_v,
-            self.config,
-            self.config.motion_sigma_px * scale_px,
-        )
-        self.last_blobs = blobs
+        return view, fg, valid, map_u, map_v
 
+    def _predict(self, t: float) -> FloatArray:
+        """Advance the filter to ``t`` (dropping a track unseen for too long); returns F."""
         dt = t - self._last_t if math.isfinite(self._last_t) else 0.0
         self._last_t = t
-        F = np.eye(4)
-        if self._ekf is not None:
-            if dt <= 0 or dt > self.config.max_coast_s:
-                self._drop_track()
-            else:
-                F = self._ekf.predict(dt)
-        segment = self._segments[-1] if self._ekf is not None else None
-        if segment is not None:
-            segment.x_pred.append(self._ekf.x.copy())
-            segment.P_pred.append(self._ekf.P.copy())
-            segment.F.append(F)
+        if self._ekf is None:
+            return np.eye(4)
+        if dt <= 0 or t - self._measured_t > self.config.max_coast_s:
+            self._drop_track()
+            return np.eye(4)
+        F = self._ekf.predict(dt)
+        segment = self._segments[-1]
+        segment.x_pred.append(self._ekf.x.copy())
+        segment.P_pred.append(self._ekf.P.copy())
+        segment.F.append(F)
+        return F
 
+    def _measure(
+        self, t: float, bgr: NDArray[np.uint8], H: FloatArray, k1: float, blobs: list[Detection]
+    ) -> Detection | None:
+        """This frame's measurement: the gated silhouette, or what the detector says when it
+        runs (every ``detect_every`` frames; every frame while lost, if it is cheap)."""
         measurement = self._associate(H, blobs)
         self._since_detect += 1
         lost = self._ekf is None and getattr(self.detector, "runs_while_lost", False)
-        if self._since_detect >= self.config.detect_every or lost:
-            self._since_detect = 0
-            self.stats["detector_runs"] += 1
-            pred_uv = self._predicted_pixel(H, k1, width, height)
-            person_px = self._person_px(H, pred_uv, scale_px)
-            roi = None
-            if self._ekf is not None and pred_uv is not None:
-                u, v = pred_uv
-                roi = (
-                    int(u - 1.2 * person_px),
-                    int(v - 1.4 * person_px),
-                    int(u + 1.2 * person_px),
-                    int(v + 0.4 * person_px),
-                )
-            dets = self.detector.detect(FrameView(bgr, H, k1, blobs, roi, person_px))
-            self.last_detection = dets[0] if dets else None
-            if dets:
-                measurement = self._from_detections(H, dets, blobs, measurement)
+        if self._since_detect < self.config.detect_every and not lost:
+            return measurement
+        self._since_detect = 0
+        self.stats["detector_runs"] += 1
+        height, width = bgr.shape[:2]
+        pred_uv = self._predicted_pixel(H, k1, width, height)
+        person_px = self._person_px(H, height / _REFERENCE_HEIGHT)
+        roi = None
+        if pred_uv is not None:
+            u, v = pred_uv
+            roi = (
+                int(u - 1.2 * person_px),
+                int(v - 1.4 * person_px),
+                int(u + 1.2 * person_px),
+                int(v + 0.4 * person_px),
+            )
+        dets = self.detector.detect(FrameView(bgr, H, k1, blobs, roi, person_px))
+        self.last_detection = dets[0] if dets else None
+        if dets:
+            measurement = self._from_detections(t, H, dets, blobs, measurement)
+        return measurement
 
-        self.last_measurement = measurement
-        if measurement is not None and self._ekf is None:
-            self._start_track(frame_index, t, H, measurement)
-        elif self._ekf is not None:
-            assert segment is not None
-            if measurement is not None:
-                z = self._foot_pixel(H, measurement)
-                self._ekf.update(H, z, measurement.sigma_px)
-                self._since_measured = 0
-            else:
-                self._since_measured += 1
-            segment.frames.append(frame_index)
-            segment.x_filt.append(self._ekf.x.copy())
-            segment.P_filt.append(self._ekf.P.copy())
-            segment.measured.append(measurement is not None)
-            if self._since_measured * max(dt, 1e-3) > self.config.max_coast_s:
-                self._drop_track()
-        hold = None
-        if (
-            self._ekf is not None
-            and measurement is not None
-            and measurement.label > 0
-            and self._confirmed
-            and t - self._moved_t <= self.config.max_hold_s
-        ):
-            # Keep the tracked player out of the background, still or not: MOG2 would
-            # otherwise absorb a player who waits for the serve within seconds.
-            hold = cv2.dilate(
-                (labels == measurement.label).astype(np.uint8), np.ones((5, 5), np.uint8)
-            ).astype(bool)
-        self._background.learn(view, hold)
+    def _correct(
+        self,
+        frame_index: int,
+        t: float,
+        H: FloatArray,
+        measurement: Detection | None,
+        F: FloatArray,
+    ) -> None:
+        """Start a track on the measurement, or update the running one with it."""
         if self._ekf is None:
-            self.stats["player_lost"] += 1
+            if measurement is not None:
+                self._start_track(frame_index, t, H, measurement)
             return
+        if measurement is not None:
+            self._ekf.update(H, self._foot_pixel(H, measurement), measurement.sigma_px)
+            self._measured_t = t
+            if self._screen_fixed(t, H, measurement):
+                # A scoreboard or logo, not a player: mask it out from now on.
+                self._overlay.add_box(measurement.box, self._size)
+                self.stats["overlays"] += 1
+                self._drop_track()
+                return
+        segment = self._segments[-1]
+        segment.frames.append(frame_index)
+        segment.x_filt.append(self._ekf.x.copy())
+        segment.P_filt.append(self._ekf.P.copy())
+        segment.measured.append(measurement is not None)
         self._update_heading(t)
-        if np.linalg.norm(self._ekf.x[:2] - self._start_xy) > self.config.confirm_m:
+        uv = apply_homography(H, self._ekf.x[:2])
+        moved_m = np.linalg.norm(self._ekf.x[:2] - self._start_xy)
+        moved_px = np.linalg.norm(uv - self._start_uv) / self._size[0] * _REFERENCE_HEIGHT
+        if moved_m > self.config.confirm_m and moved_px > self.config.confirm_px:
             # A ghost (where a still player was learnt into the background and has left)
-            # never moves: a track that has is a player.
+            # never moves, and a screen graphic moves on the court but not on the screen:
+            # a track that has moved on both is a player.
             self._confirmed = True
-            self._start_xy = self._ekf.x[:2].copy()
+            self._start_xy, self._start_uv = self._ekf.x[:2].copy(), uv
             self._moved_t = t
-        if self._since_measured:
-            self.stats["coasted"] += 1
-        xy = self._ekf.x[:2]
-        uv = _to_decoded(H, k1, width, height, xy[None])[0]
-        row["player_x"], row["player_y"] = float(xy[0]), float(xy[1])
-        row["player_u"], row["player_v"] = float(uv[0]), float(uv[1])
+
+    def _screen_fixed(self, t: float, H: FloatArray, det: Detection) -> bool:
+        """Whether the tracked thing stays put on the screen while the camera moves: over the
+        last ``fixed_s``, the court under it has moved ``fixed_px`` (720p) or more on the
+        screen but its own foot point a tenth of that at most."""
+        uv = apply_homography(H, det.edge_xy)
+        self._screen.append((t, uv, det.edge_xy, H))
+        while self._screen and t - self._screen[0][0] > self.config.fixed_s:
+            self._screen.pop(0)
+        t0, uv0, xy0, H0 = self._screen[0]
+        if t - t0 < 0.5 * self.config.fixed_s:
+            return False
+        scale = _REFERENCE_HEIGHT / self._size[0]
+        ground = np.linalg.norm(apply_homography(H, xy0) - uv0) * scale
+        own = np.linalg.norm(uv - uv0) * scale
+        return bool(ground >= self.config.fixed_px and own <= 0.1 * ground)
+
+    def _hold(
+        self, t: float, labels: NDArray[np.int32], measurement: Detection | None
+    ) -> NDArray[np.bool_] | None:
+        """Cells the background must not learn: the tracked player's silhouette.
+
+        MOG2 would otherwise absorb a player who waits for the serve within seconds. Only a
+        confirmed track, and only for ``max_hold_s`` after it last moved, so that a wrong
+        track cannot freeze a ghost into the view for good.
+        """
+        if (
+            self._ekf is None
+            or measurement is None
+            or measurement.label <= 0
+            or not self._confirmed
+            or t - self._moved_t > self.config.max_hold_s
+        ):
+            return None
+        silhouette = (labels == measurement.label).astype(np.uint8)
+        return cv2.dilate(silhouette, np.ones((5, 5), np.uint8)).astype(bool)
 
     def _maps_for(self, H: FloatArray, k1: float, width: int, height: int):
         # A still camera (most frames of a static shot) keeps its maps.
@@ -1149,16 +1279,17 @@ class PlayerTracker:
 
     def _from_detections(
         self,
+        t: float,
         H: FloatArray,
         dets: list[Detection],
         blobs: list[Detection],
         current: Detection | None,
     ) -> Detection | None:
         """Which measurement a detector run gives: keeps the tracked silhouette unless the
-        track has gone without one for ``replace_after`` frames; a box detection is replaced
-        by the silhouette under it, whose near edge is sharper."""
+        track has gone without one for ``replace_after_s``; a box detection is replaced by
+        the silhouette under it, whose near edge is sharper."""
         if self._ekf is not None and (
-            current is not None or self._since_measured < self.config.replace_after
+            current is not None or t - self._measured_t < self.config.replace_after_s
         ):
             if current is None:
                 gated = [
@@ -1171,9 +1302,13 @@ class PlayerTracker:
             return current
         best = dets[0]
         if best.source != "motion":
-            inside = [b for b in blobs if _box_contains(best.box, b.box)]
-            if inside:
-                best = inside[0]
+            # A box with a moving silhouette under it is the player rather than a line judge
+            # or ball kid standing still; its silhouette gives the sharper near edge.
+            for det in dets:
+                inside = [b for b in blobs if _box_contains(det.box, b.box)]
+                if inside:
+                    best = inside[0]
+                    break
         if self._ekf is not None:
             self._drop_track()
         return best
@@ -1189,12 +1324,14 @@ class PlayerTracker:
         P[2:, 2:] = np.eye(2) * 2.0**2  # a player may already be moving at 2 m/s
         self._ekf = FootEKF(xy, P, c.accel_sigma)
         self._start_xy = xy.copy()
+        self._start_uv = apply_homography(H, xy)
+        self._screen: list[tuple[float, FloatArray, FloatArray, FloatArray]] = []
         # A still silhouette that a long-learnt model has never seen is no ghost.
         self._confirmed = self._background.mature
         self._moved_t = t
+        self._measured_t = t
         self._moving_t = -math.inf
         self._heading = self.footprint.rest_heading
-        self._since_measured = 0
         self.stats["tracks"] += 1
         seg = _Segment()
         seg.frames.append(frame_index)
@@ -1226,7 +1363,6 @@ class PlayerTracker:
             for lst in (seg.x_pred, seg.P_pred, seg.F):
                 del lst[n:]
         self._ekf = None
-        self._since_measured = 0
         self._heading = self.footprint.rest_heading
 
     def _update_heading(self, t: float) -> None:
@@ -1243,7 +1379,7 @@ class PlayerTracker:
             return None
         return _to_decoded(H, k1, width, height, self._ekf.x[None, :2])[0]
 
-    def _person_px(self, H: FloatArray, pred_uv, scale_px: float) -> float:
+    def _person_px(self, H: FloatArray, scale_px: float) -> float:
         """Expected standing height (px) of a player at the prediction or the baseline centre:
         1.8 m at the court's horizontal scale there."""
         xy = self._ekf.x[:2] if self._ekf is not None else np.array([0.0, -12.5])

@@ -1,0 +1,1232 @@
+"""Extraction step 4: the ball's pixel in every broadcast frame.
+
+Two per-frame detectors propose *candidates* (pixel, score) and one trajectory stage picks the
+ball among them using the whole video:
+
+- **Classic** (:class:`ClassicDetector`, the default; no weights, a few milliseconds a frame):
+  the grey frame is downscaled to ``work_width`` and compared with earlier frames. The
+  comparison is *tolerant*: a pixel counts as changed only when it lies outside the range of
+  the earlier frame's 3x3 neighbourhood, so the sub-pixel drift and slow zoom of a broadcast
+  camera, which move every court line a little, leave no trace, while a ball that moved by
+  more than its size does. The smallest change over a pair of earlier frames (say ``t-1`` and
+  ``t-2``) keeps the ball where it is now and drops the ghost where it was; a short pair catches
+  fast balls, a long one (``t-3``, ``t-6``) slow ones near the top of a lob. Larger camera pans
+  are undone first (whole-pixel shifts from phase correlation). Changed blobs become
+  candidates, scored by contrast, a compact shape no thicker than a ball (a motion streak is
+  long but ball-thin), nothing else changing around them (a moving player's limbs are
+  cluttered), and colour. Colour is a bonus only, and only where the ball's yellow-green is new
+  at that pixel (a green court or a yellow shirt earns nothing): on real footage a small,
+  blurred ball takes on the court's colour (on the 526 labelled real frames the bonus fires for
+  3 % of the balls), so it cannot be a gate.
+- **Network** (``courtnav.extract.tracknet``): a TrackNet heatmap over three frames; its
+  peaks become candidates in the same form.
+
+The trajectory stage (:func:`link_tracks`) runs once the video is read. Triplets of strong
+candidates in consecutive frames that move with a nearly constant velocity seed *tracklets*,
+which grow frame by frame along a local quadratic fit (ballistic in image space over a few
+frames), each next candidate taken inside a gate that widens with speed, through up to
+``max_gap`` missed frames. A ball's flight between hits and bounces is such a tracklet; a
+tracklet is kept only when its candidates score well on average, it moves at a ball's speed
+and it follows its fit closely (heads, wheels and crowd flicker fail one of these). At most
+one tracklet holds each frame: the assignment of largest total score is found exactly by a
+Viterbi pass over the tracklets alive at each frame, so one that grew a few frames past a
+bounce is trimmed rather than blocking the next. Points that sit off their tracklet's local fit
+are dropped as outliers, and gaps (inside a tracklet, or between two whose fits meet, such as
+the top of a serve toss where the ball hangs too still to be seen moving) are filled along the
+fit.
+
+Repeated frames (frame-rate conversion repeats every 6th frame in most real clips) are found
+by their near-zero change and get the previous frame's ball; scene cuts reset the history and
+break tracklets. Pixels are of the frame as decoded (distorted), origin at the centre of the
+top-left pixel. Pixel sizes in the configs are for a 1280 px wide frame and scale with it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import cv2
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+REFERENCE_WIDTH = 1280
+# Candidate columns: pixel (u, v), score (>= 0, higher is more ball-like), blob area (full-res
+# px), contrast (grey levels), colour score (0..1, yellow-green ball colour), fill (blob area /
+# the area of the ellipse of its second moments: near 1 for a ball or a straight streak, at any
+# angle; low for ragged shapes), clutter (share of changed pixels around the blob that are not
+# its own, 0..1), thickness (the blob's width across its long axis, full-res px: a ball's
+# diameter however long its motion streak).
+CAND_COLUMNS = ("u", "v", "score", "area", "contrast", "colour", "fill", "clutter", "thickness")
+N_CAND = len(CAND_COLUMNS)
+STATUSES = ("ok", "warmup", "duplicate", "cut")
+
+
+# --- evaluation --------------------------------------------------------------------------------
+
+
+def evaluate_ball(
+    pred_uv: FloatArray,
+    pred_visible: NDArray[np.bool_],
+    truth_uv: FloatArray,
+    truth_visible: NDArray[np.bool_],
+    tol_px: float = 4.0,
+) -> dict[str, float]:
+    """Detection scores of a ball track against the truth, frame by frame.
+
+    ``pred_uv``/``truth_uv`` (N, 2) pixels, ``pred_visible``/``truth_visible`` (N,) bool. A
+    frame is a true positive when both say visible and the pixels are within ``tol_px``.
+    ``precision`` = TP / frames predicted visible, ``recall`` = TP / frames truly visible,
+    ``f1`` their harmonic mean, ``median_error_px`` over the frames both call visible (NaN if
+    none). Also returns the counts ``tp``, ``n_pred``, ``n_truth``. Empty sets give 0 (or 1
+    for precision with no predictions and recall with no truth, so a perfect silence on an
+    empty video scores 1).
+    """
+    pred_uv = _points(pred_uv, "pred_uv")
+    truth_uv = _points(truth_uv, "truth_uv")
+    n = len(pred_uv)
+    pv = _flags(pred_visible, n, "pred_visible")
+    tv = _flags(truth_visible, n, "truth_visible")
+    if len(truth_uv) != n:
+        raise ValueError(f"truth_uv has {len(truth_uv)} rows, pred_uv {n}")
+    if not (math.isfinite(tol_px) and tol_px > 0):
+        raise ValueError(f"tol_px must be a positive number, got {tol_px}")
+    if not np.isfinite(pred_uv[pv]).all():
+        raise ValueError("pred_uv must be finite where pred_visible is True")
+    if not np.isfinite(truth_uv[tv]).all():
+        raise ValueError("truth_uv must be finite where truth_visible is True")
+    both = pv & tv
+    err = np.full(n, np.inf)
+    err[both] = np.hypot(*(pred_uv[both] - truth_uv[both]).T)
+    tp = int((err <= tol_px).sum())
+    n_pred, n_truth = int(pv.sum()), int(tv.sum())
+    precision = tp / n_pred if n_pred else 1.0
+    recall = tp / n_truth if n_truth else 1.0
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    median = float(np.median(err[both])) if both.any() else float("nan")
+    return {
+        "precision": precision,
+        "recall": recall,
+        "f1": f1,
+        "median_error_px": median,
+        "tp": tp,
+        "n_pred": n_pred,
+        "n_truth": n_truth,
+    }
+
+
+def _points(a: FloatArray, name: str) -> FloatArray:
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (N, 2), got {arr.shape}")
+    return arr
+
+
+def _flags(a: NDArray, n: int, name: str) -> NDArray[np.bool_]:
+    arr = np.asarray(a)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    if arr.dtype != bool:
+        if not np.isin(arr, (0, 1)).all():
+            raise ValueError(f"{name} must be boolean")
+        arr = arr.astype(bool)
+    return arr
+
+
+# --- configuration ----------------------------------------------------------------------------
+
+
+def _check_positive(owner: str, name: str, value: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
+    if value <= 0:
+        raise ValueError(f"{owner}.{name} must be positive, got {value!r}")
+
+
+def _check_int(owner: str, name: str, value: int, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{owner}.{name} must be an integer >= {low}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Settings of the classic motion detector.
+
+    ``work_width`` the width frames are compared at; ``gap_pairs`` the earlier frames (distinct
+    frames back) compared in pairs: a pixel changed in every frame of a pair is kept, and the
+    pairs are combined by the largest change; ``min_contrast`` grey levels of change a pixel
+    needs; ``max_blob_px`` largest blob side and ``max_area_px`` largest blob area (full-res px at
+    1280 wide: a motion-blurred ball is a streak); ``max_candidates`` per frame, best first;
+    a frame repeats the previous one when no more than ``duplicate_pixels`` (per 640x360)
+    changed by more than ``duplicate_level`` grey levels (a repeat differs only by
+    compression noise; the smallest real motion, a ball, changes more pixels than that);
+    ``cut_level`` mean grey change above which a frame starts a new shot; ``ball_hue_deg``,
+    ``min_saturation``, ``min_value`` the colour that earns the colour bonus (HSV, hue in
+    degrees, saturation and value in 0..1) and ``colour_weight`` its size (0 turns it off).
+    """
+
+    work_width: int = 640
+    gap_pairs: tuple[tuple[int, ...], ...] = ((1, 2), (3, 6))
+    min_contrast: float = 10.0
+    max_blob_px: float = 120.0
+    max_area_px: float = 1600.0
+    max_thickness_px: float = 12.0
+    max_candidates: int = 24
+    duplicate_level: float = 12.0
+    duplicate_pixels: float = 8.0
+    cut_level: float = 25.0
+    ball_hue_deg: tuple[float, float] = (45.0, 95.0)
+    colour_weight: float = 1.0
+    min_saturation: float = 0.3
+    min_value: float = 0.4
+
+    def __post_init__(self) -> None:
+        own = "DetectorConfig"
+        _check_int(own, "work_width", self.work_width, 160)
+        _check_int(own, "max_candidates", self.max_candidates, 1)
+        for name in (
+            "min_contrast",
+            "max_blob_px",
+            "max_area_px",
+            "max_thickness_px",
+            "duplicate_level",
+            "duplicate_pixels",
+            "cut_level",
+        ):
+            _check_positive(own, name, getattr(self, name))
+        pairs = tuple(tuple(p) for p in self.gap_pairs)
+        if not pairs or any(not p for p in pairs):
+            raise ValueError("DetectorConfig.gap_pairs must be non-empty tuples of gaps")
+        for p in pairs:
+            for g in p:
+                _check_int(own, "gap_pairs entry", g, 1)
+        object.__setattr__(self, "gap_pairs", pairs)
+        lo, hi = self.ball_hue_deg
+        if not (0 <= lo < hi <= 360):
+            raise ValueError(
+                f"DetectorConfig.ball_hue_deg must be 0 <= lo < hi <= 360, got {self.ball_hue_deg}"
+            )
+        if not (isinstance(self.colour_weight, int | float) and 0 <= self.colour_weight <= 1):
+            raise ValueError(
+                f"DetectorConfig.colour_weight must be in [0, 1], got {self.colour_weight!r}"
+            )
+        for name in ("min_saturation", "min_value"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0 <= value < 1):
+                raise ValueError(f"DetectorConfig.{name} must be in [0, 1), got {value!r}")
+
+    @property
+    def max_gap(self) -> int:
+        return max(max(p) for p in self.gap_pairs)
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """Settings of the trajectory stage (pixels for a 1280 px wide frame).
+
+    Seeds: candidates scoring at least ``min_seed_score`` in three consecutive frames, moving
+    at most ``max_speed`` (fraction of the frame width per frame) and changing velocity by at
+    most ``seed_accel_px`` + ``seed_accel_frac`` x speed. Growth: the next candidate within
+    ``gate_px`` + ``gate_frac`` x speed of the local quadratic fit of the last ``fit_window``
+    points, through up to ``max_gap`` missed frames (filled later). Acceptance:
+    ``min_detections``, ``min_path_px`` (a tracklet that barely moves is a flicker),
+    ``min_mean_score`` (the mean of its candidates' scores: a moving player's hand or wheel
+    makes long tracklets of weak, cluttered blobs), ``min_speed_px`` (mean px per frame: heads
+    and wheels crawl, a ball in play flies) and ``max_roughness_px`` (median distance of its
+    points from the local fit: a ball follows its path to a few tenths of a pixel).
+    Selection: a tracklet weighs the sum of its candidates' scores less ``track_cost``; one
+    frame holds one tracklet at most, and moving straight from one to another costs
+    ``switch_cost``. Two chosen tracklets up to ``bridge_gap`` frames apart are joined along
+    their fits where those meet (the top of a lob or a serve toss, where the ball hangs too
+    still to be seen moving). Outliers: a point farther than ``outlier_px`` + ``outlier_frac``
+    x speed from the fit of its neighbours is dropped (and filled from the fit).
+    """
+
+    max_speed: float = 0.2
+    seed_accel_px: float = 3.0
+    seed_accel_frac: float = 0.3
+    gate_px: float = 4.0
+    gate_frac: float = 0.25
+    fit_window: int = 7
+    max_gap: int = 6
+    min_detections: int = 5
+    min_path_px: float = 12.0
+    min_seed_score: float = 1.0
+    min_mean_score: float = 1.4
+    min_speed_px: float = 2.5
+    max_roughness_px: float = 1.5
+    track_cost: float = 2.0
+    switch_cost: float = 1.0
+    bridge_gap: int = 10
+    outlier_px: float = 2.0
+    outlier_frac: float = 0.1
+
+    def __post_init__(self) -> None:
+        own = "TrackConfig"
+        for name in (
+            "max_speed",
+            "seed_accel_px",
+            "gate_px",
+            "min_path_px",
+            "outlier_px",
+            "min_speed_px",
+            "max_roughness_px",
+        ):
+            _check_positive(own, name, getattr(self, name))
+        for name in (
+            "seed_accel_frac",
+            "gate_frac",
+            "outlier_frac",
+            "track_cost",
+            "switch_cost",
+            "min_seed_score",
+            "min_mean_score",
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{own}.{name} must be a number >= 0, got {value!r}")
+        if self.max_speed > 1:
+            raise ValueError(f"{own}.max_speed is a fraction of the width, got {self.max_speed}")
+        _check_int(own, "fit_window", self.fit_window, 3)
+        _check_int(own, "max_gap", self.max_gap, 0)
+        _check_int(own, "bridge_gap", self.bridge_gap, 0)
+        _check_int(own, "min_detections", self.min_detections, 3)
+
+
+@dataclass(frozen=True)
+class BallConfig:
+    """The ball stage: the classic detector's and the trajectory stage's settings."""
+
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    track: TrackConfig = field(default_factory=TrackConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.detector, DetectorConfig):
+            raise ValueError("BallConfig.detector must be a DetectorConfig")
+        if not isinstance(self.track, TrackConfig):
+            raise ValueError("BallConfig.track must be a TrackConfig")
+
+
+# --- per-frame candidates ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FrameCandidates:
+    """One frame's candidates ``(K, 6)`` (CAND_COLUMNS, best first) and its ``status``:
+    "ok", "warmup" (too few earlier frames to compare), "duplicate" (repeats the previous
+    frame) or "cut" (a new shot starts here)."""
+
+    cands: FloatArray
+    status: str = "ok"
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.cands, dtype=np.float64).reshape(-1, N_CAND)
+        if self.status not in STATUSES:
+            raise ValueError(f"FrameCandidates.status must be one of {STATUSES}")
+        object.__setattr__(self, "cands", c)
+
+
+class Detector(Protocol):
+    """A per-frame candidate detector that sees every decoded frame in order."""
+
+    def detect(self, bgr: NDArray[np.uint8]) -> FrameCandidates: ...
+
+    def reset(self) -> None: ...
+
+
+def _check_bgr(bgr: NDArray, name: str = "bgr") -> NDArray[np.uint8]:
+    img = np.asarray(bgr)
+    if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+        raise ValueError(
+            f"{name} must be an (H, W, 3) uint8 BGR image, got {img.dtype} {img.shape}"
+        )
+    if img.shape[0] < 32 or img.shape[1] < 32:
+        raise ValueError(f"{name} is too small ({img.shape[1]}x{img.shape[0]})")
+    return img
+
+
+_KERNEL = np.ones((3, 3), np.uint8)
+
+
+def colour_score(
+    bgr: NDArray[np.uint8],
+    uv: FloatArray,
+    config: DetectorConfig,
+    background: NDArray[np.uint8] | None = None,
+) -> FloatArray:
+    """Fraction (0..1) of the 3x3 pixels around each ``uv`` (N, 2) that have the ball's colour
+    now and did not have it in ``background`` (an earlier frame, or, without one, the ring of
+    pixels 4 px around): a coloured court or a player's shirt that is ball-coloured all along
+    earns nothing."""
+    uv = _points(uv, "uv")
+    if not len(uv):
+        return np.zeros(0)
+    h, w = bgr.shape[:2]
+    x = np.clip(np.rint(uv[:, 0]).astype(int), 4, w - 5)
+    y = np.clip(np.rint(uv[:, 1]).astype(int), 4, h - 5)
+    offs = np.arange(-1, 2)
+    ys = (y[:, None, None] + offs[None, :, None]).repeat(3, 2).reshape(len(uv), 9)
+    xs = (x[:, None, None] + offs[None, None, :]).repeat(3, 1).reshape(len(uv), 9)
+    now = _ball_coloured(bgr[ys, xs], config)
+    if background is not None:
+        before = _ball_coloured(background[ys, xs], config)
+    else:
+        ring = np.array([(-4, -4), (-4, 0), (-4, 4), (0, -4), (0, 4), (4, -4), (4, 0), (4, 4)])
+        around = _ball_coloured(bgr[y[:, None] + ring[:, 0], x[:, None] + ring[:, 1]], config)
+        before = np.broadcast_to(around.mean(axis=1, keepdims=True) > 0.5, now.shape)
+    return (now & ~before).mean(axis=1)
+
+
+def _ball_coloured(pixels: NDArray[np.uint8], config: DetectorConfig) -> NDArray[np.bool_]:
+    """(..., 3) BGR pixels -> (...) bool: hue in ``ball_hue_deg``, saturated and bright."""
+    shape = pixels.shape[:-1]
+    hsv = cv2.cvtColor(np.ascontiguousarray(pixels).reshape(-1, 1, 3), cv2.COLOR_BGR2HSV)
+    hsv = hsv.reshape(*shape, 3).astype(np.float64)
+    hue = hsv[..., 0] * 2.0
+    lo, hi = config.ball_hue_deg
+    return (
+        (hue >= lo)
+        & (hue <= hi)
+        & (hsv[..., 1] >= 255 * config.min_saturation)
+        & (hsv[..., 2] >= 255 * config.min_value)
+    )
+
+
+class ClassicDetector:
+    """Candidates from tolerant frame differencing (see the module docstring).
+
+    ``detect(bgr)`` takes the frames of one video in order; ``reset()`` forgets them."""
+
+    def __init__(self, config: DetectorConfig | None = None) -> None:
+        self.config = config or DetectorConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        # (small grey, its 3x3 max, its 3x3 min, camera offset, the frame) of the latest
+        # distinct frames.
+        self._hist: deque[tuple[NDArray, NDArray, NDArray, FloatArray, NDArray]] = deque(
+            maxlen=self.config.max_gap
+        )
+        self._offset = np.zeros(2)
+        self._size: tuple[int, int] | None = None
+
+    def _small(self, bgr: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        h, w = bgr.shape[:2]
+        ws = min(self.config.work_width, w)
+        hs = max(16, int(round(h * ws / w)))
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA) if ws < w else grey
+
+    def _push(self, small: NDArray[np.uint8], bgr: NDArray[np.uint8]) -> None:
+        hi, lo = cv2.dilate(small, _KERNEL), cv2.erode(small, _KERNEL)
+        self._hist.append((small, hi, lo, self._offset.copy(), bgr))
+
+    def detect(self, bgr: NDArray[np.uint8]) -> FrameCandidates:
+        bgr = _check_bgr(bgr)
+        cfg = self.config
+        if self._size is not None and self._size != bgr.shape[:2]:
+            self.reset()
+        self._size = bgr.shape[:2]
+        small = self._small(bgr)
+        if self._hist:
+            last = self._hist[-1][0]
+            diff = cv2.absdiff(small, last)
+            changed = cv2.countNonZero(
+                cv2.threshold(diff, cfg.duplicate_level, 255, cv2.THRESH_BINARY)[1]
+            )
+            if changed <= cfg.duplicate_pixels * small.size / (640 * 360):
+                return FrameCandidates(np.zeros((0, N_CAND)), "duplicate")
+            if cv2.mean(diff)[0] > cfg.cut_level:
+                self.reset()
+                self._size = bgr.shape[:2]
+                self._push(small, bgr)
+                return FrameCandidates(np.zeros((0, N_CAND)), "cut")
+            self._offset = self._offset + _camera_shift(last, small)
+        if len(self._hist) < cfg.max_gap:
+            self._push(small, bgr)
+            return FrameCandidates(np.zeros((0, N_CAND)), "warmup")
+        change = self._change(small)
+        # The colour test compares with the frame two back, where the ball was elsewhere.
+        background = self._hist[-min(2, len(self._hist))][4]
+        self._push(small, bgr)
+        cands = self._candidates(change, bgr, background)
+        return FrameCandidates(cands, "ok")
+
+    def _change(self, small: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        """Per-pixel change now (uint8), ghosts of earlier ball positions removed."""
+        cfg = self.config
+        cache: dict[int, NDArray[np.uint8]] = {}
+
+        def tolerant_diff(gap: int) -> NDArray[np.uint8]:
+            if gap not in cache:
+                _, hi, lo, offset, _ = self._hist[-gap]
+                # Whole-pixel shifts are enough: the 3x3 tolerance absorbs the rest.
+                dx, dy = np.rint(self._offset - offset).astype(int)
+                if abs(dx) + abs(dy) > 0:
+                    hi, lo = _shifted(hi, dx, dy), _shifted(lo, dx, dy)
+                cache[gap] = cv2.max(cv2.subtract(small, hi), cv2.subtract(lo, small))
+            return cache[gap]
+
+        out: NDArray[np.uint8] | None = None
+        for pair in cfg.gap_pairs:
+            both = tolerant_diff(pair[0])
+            for gap in pair[1:]:
+                both = cv2.min(both, tolerant_diff(gap))
+            out = both if out is None else cv2.max(out, both)
+        assert out is not None
+        return out
+
+    def _candidates(
+        self, change: NDArray[np.uint8], bgr: NDArray[np.uint8], background: NDArray[np.uint8]
+    ) -> FloatArray:
+        cfg = self.config
+        scale = change.shape[1] / bgr.shape[1]  # work px per full px
+        ref = bgr.shape[1] / REFERENCE_WIDTH  # full px per reference px
+        _, mask = cv2.threshold(change, cfg.min_contrast, 255, cv2.THRESH_BINARY)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        if n <= 1:
+            return np.zeros((0, N_CAND))
+        stats = stats[1:]
+        side = cfg.max_blob_px * ref * scale
+        area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
+        keep = (
+            (stats[:, cv2.CC_STAT_WIDTH] <= side)
+            & (stats[:, cv2.CC_STAT_HEIGHT] <= side)
+            & (area <= cfg.max_area_px * (ref * scale) ** 2)
+        )
+        ids = np.nonzero(keep)[0] + 1
+        if not len(ids):
+            return np.zeros((0, N_CAND))
+        peak, com = _blob_peaks(change, labels, n)
+        peak, com = peak[ids], com[ids]
+        # A first cut on contrast x sqrt(area) keeps the per-candidate work bounded on a
+        # frame full of noise.
+        first = np.argsort(-peak * np.sqrt(area[ids - 1]))[: 2 * cfg.max_candidates]
+        ids, peak, com = ids[first], peak[first], com[first]
+        a = area[ids - 1]
+        box = stats[ids - 1]
+        fill, thick = _shape(labels, box, ids)
+        thick /= scale
+        clutter = _clutter(mask, box, a)
+        # Work pixel centres -> full-res pixel centres (both origin at the first pixel centre).
+        uv = (com + 0.5) / scale - 0.5
+        colour = colour_score(bgr, uv, cfg, background)
+        score = _score(peak, fill, clutter, colour, thick / ref, cfg)
+        score *= _border_factor(box, change.shape)
+        order = np.argsort(-score)[: cfg.max_candidates]
+        full_area = a / scale**2
+        return np.column_stack(
+            [
+                uv[order],
+                score[order],
+                full_area[order],
+                peak[order],
+                colour[order],
+                fill[order],
+                clutter[order],
+                thick[order],
+            ]
+        )
+
+
+def _blob_peaks(
+    values: NDArray[np.uint8], labels: NDArray[np.int32], n: int
+) -> tuple[FloatArray, FloatArray]:
+    """Each label's largest value (n,) and value-weighted centroid (n, 2) as (x, y), label 0
+    included, from the labelled pixels only (a few thousand, not the whole frame)."""
+    flat = np.flatnonzero(labels)
+    lab = labels.ravel()[flat]
+    val = values.ravel()[flat].astype(np.float64)
+    peak = np.zeros(n)
+    np.maximum.at(peak, lab, val)
+    w = np.bincount(lab, val, minlength=n)
+    y, x = np.divmod(flat, labels.shape[1])
+    safe = np.maximum(w, 1e-9)
+    com = np.column_stack(
+        [
+            np.bincount(lab, val * x, minlength=n) / safe,
+            np.bincount(lab, val * y, minlength=n) / safe,
+        ]
+    )
+    return peak, com
+
+
+def _border_factor(box: NDArray, shape: tuple[int, int]) -> FloatArray:
+    """0.5 for blobs touching the frame's edge (cut off, so their shape and surroundings say
+    little: the head of a near player at the bottom edge), else 1."""
+    h, w = shape
+    x, y = box[:, cv2.CC_STAT_LEFT], box[:, cv2.CC_STAT_TOP]
+    x1, y1 = x + box[:, cv2.CC_STAT_WIDTH], y + box[:, cv2.CC_STAT_HEIGHT]
+    edge = (x <= 0) | (y <= 0) | (x1 >= w) | (y1 >= h)
+    return np.where(edge, 0.5, 1.0)
+
+
+def _shape(labels: NDArray[np.int32], box: NDArray, ids: NDArray) -> tuple[FloatArray, FloatArray]:
+    """Each blob's fill, its area over the area of its moment ellipse (N,): ~1 for discs and
+    straight streaks whatever their angle, lower for ragged or branched shapes such as a
+    moving arm; and its thickness (N,), the ellipse's minor axis (px)."""
+    out = np.empty(len(ids))
+    thick = np.empty(len(ids))
+    for k, (x, y, w, h, area) in enumerate(box):
+        blob = (labels[y : y + h, x : x + w] == ids[k]).astype(np.uint8)
+        m = cv2.moments(blob, binaryImage=True)
+        mu20, mu02, mu11 = m["mu20"] / area, m["mu02"] / area, m["mu11"] / area
+        root = math.sqrt(max(((mu20 - mu02) / 2) ** 2 + mu11**2, 0.0))
+        l1, l2 = (mu20 + mu02) / 2 + root, (mu20 + mu02) / 2 - root
+        # A solid ellipse with semi-axes a, b has variances a^2/4 and b^2/4; one pixel has
+        # 1/12, so tiny blobs are not penalised for being square.
+        ellipse = math.pi * 4.0 * math.sqrt((l1 + 1 / 12) * (l2 + 1 / 12))
+        out[k] = min(area / ellipse, 1.0)
+        thick[k] = 4.0 * math.sqrt(max(l2, 0.0) + 1 / 12)
+    return out, thick
+
+
+def _clutter(mask: NDArray[np.uint8], box: NDArray, area: FloatArray) -> FloatArray:
+    """Share of the changed pixels in a margin around each blob's box (N, 5 stats) that are
+    not the blob's own: high beside a moving player, near zero for a ball in flight."""
+    h, w = mask.shape
+    integral = cv2.integral(mask // 255)
+    x, y = box[:, cv2.CC_STAT_LEFT], box[:, cv2.CC_STAT_TOP]
+    bw, bh = box[:, cv2.CC_STAT_WIDTH], box[:, cv2.CC_STAT_HEIGHT]
+    m = np.maximum(8, 1.5 * np.maximum(bw, bh)).astype(int)
+    x0, y0 = np.clip(x - m, 0, w), np.clip(y - m, 0, h)
+    x1, y1 = np.clip(x + bw + m, 0, w), np.clip(y + bh + m, 0, h)
+    total = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
+    window = np.maximum((x1 - x0) * (y1 - y0) - area, 1)
+    return np.clip((total - area) / window, 0.0, 1.0)
+
+
+def _score(
+    peak: FloatArray,
+    fill: FloatArray,
+    clutter: FloatArray,
+    colour: FloatArray,
+    thickness: FloatArray,
+    cfg: DetectorConfig,
+) -> FloatArray:
+    """Ball-likeness (0..3): contrast, a compact blob no thicker than a ball (``thickness`` in
+    px at 1280 wide), nothing else moving around it, and (a bonus) the ball's colour."""
+    contrast = np.minimum(peak / (3.0 * cfg.min_contrast), 2.0)
+    compact = np.clip(fill / 0.8, 0.0, 1.0)
+    thin = np.clip(2.0 - thickness / cfg.max_thickness_px, 0.0, 1.0)
+    isolated = np.clip(1.0 - 8.0 * clutter, 0.0, 1.0)
+    return contrast * compact * thin * isolated + cfg.colour_weight * colour
+
+
+def _shifted(img: NDArray[np.uint8], dx: int, dy: int) -> NDArray[np.uint8]:
+    """``img`` moved by whole pixels (dx right, dy down), the uncovered edge replicated."""
+    h, w = img.shape
+    dx, dy = int(np.clip(dx, -(w - 1), w - 1)), int(np.clip(dy, -(h - 1), h - 1))
+    padded = cv2.copyMakeBorder(
+        img, max(dy, 0), max(-dy, 0), max(dx, 0), max(-dx, 0), cv2.BORDER_REPLICATE
+    )
+    y0, x0 = max(-dy, 0), max(-dx, 0)
+    return padded[y0 : y0 + h, x0 : x0 + w]
+
+
+def _camera_shift(prev: NDArray[np.uint8], cur: NDArray[np.uint8]) -> FloatArray:
+    """Translation (dx, dy) in work px that carries ``prev`` onto ``cur`` (phase correlation at
+    half the work size: a few tenths of a pixel, all the tolerant difference needs)."""
+    a = cv2.pyrDown(prev).astype(np.float32)
+    b = cv2.pyrDown(cur).astype(np.float32)
+    (dx, dy), response = cv2.phaseCorrelate(a, b)
+    if response < 0.1 or not (math.isfinite(dx) and math.isfinite(dy)):
+        return np.zeros(2)
+    return 2.0 * np.array([dx, dy])
+
+
+# --- single frames ----------------------------------------------------------------------------
+
+
+def detect_single(
+    bgr: NDArray[np.uint8], config: DetectorConfig | None = None, max_candidates: int = 24
+) -> FloatArray:
+    """Ball candidates ``(K, 6)`` (CAND_COLUMNS, best first) in one frame, by appearance only.
+
+    A ball is a small blob that stands out from its surroundings in every direction: the frame
+    minus the largest of its openings by short line segments in four directions (a *line
+    top-hat*) keeps blobs smaller than the segments and drops lines, edges and wide areas,
+    which some segment fits inside. Bright and dark blobs are both kept (a ball can be darker
+    than a white wall). Used where no earlier frames exist (single images); in video the
+    motion detector is better.
+    """
+    cfg = config or DetectorConfig()
+    bgr = _check_bgr(bgr)
+    _check_int("detect_single", "max_candidates", max_candidates, 1)
+    h, w = bgr.shape[:2]
+    ws = min(cfg.work_width, w)
+    scale = ws / w
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+    small = cv2.resize(grey, (ws, max(16, int(round(h * scale)))), interpolation=cv2.INTER_AREA)
+    ref = w / REFERENCE_WIDTH
+    # Longer than a ball, shorter than any court line; a long motion streak is lost here.
+    length = max(5, int(round(24 * ref * scale)) | 1)
+    bright = _line_tophat(small, length)
+    dark = _line_tophat(cv2.bitwise_not(small), length)
+    blob = cv2.max(bright, dark)
+    _, mask = cv2.threshold(blob, cfg.min_contrast, 255, cv2.THRESH_BINARY)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    if n <= 1:
+        return np.zeros((0, N_CAND))
+    stats = stats[1:]
+    side = 40 * ref * scale
+    area = stats[:, cv2.CC_STAT_AREA].astype(np.float64)
+    keep = (stats[:, cv2.CC_STAT_WIDTH] <= side) & (stats[:, cv2.CC_STAT_HEIGHT] <= side)
+    ids = np.nonzero(keep)[0] + 1
+    if not len(ids):
+        return np.zeros((0, N_CAND))
+    peak, com = _blob_peaks(blob, labels, n)
+    peak, com = peak[ids], com[ids]
+    first = np.argsort(-peak * np.sqrt(area[ids - 1]))[: 4 * max_candidates]
+    ids, peak, com = ids[first], peak[first], com[first]
+    uv = (com + 0.5) / scale - 0.5
+    colour = colour_score(bgr, uv, cfg)
+    box = stats[ids - 1]
+    a = area[ids - 1]
+    fill, thick = _shape(labels, box, ids)
+    thick /= scale
+    clutter = _clutter(mask, box, a)
+    score = _score(peak, fill, clutter, colour, thick / ref, cfg) * _border_factor(box, blob.shape)
+    order = np.argsort(-score)[:max_candidates]
+    return np.column_stack(
+        [
+            uv[order],
+            score[order],
+            a[order] / scale**2,
+            peak[order],
+            colour[order],
+            fill[order],
+            clutter[order],
+            thick[order],
+        ]
+    )
+
+
+def _line_tophat(grey: NDArray[np.uint8], length: int) -> NDArray[np.uint8]:
+    opened = None
+    for kernel in _line_kernels(length):
+        o = cv2.morphologyEx(grey, cv2.MORPH_OPEN, kernel)
+        opened = o if opened is None else cv2.max(opened, o)
+    return cv2.subtract(grey, opened)
+
+
+def _line_kernels(length: int) -> list[NDArray[np.uint8]]:
+    horizontal = np.ones((1, length), np.uint8)
+    diagonal = np.eye(length, dtype=np.uint8)
+    return [horizontal, horizontal.T.copy(), diagonal, diagonal[::-1].copy()]
+
+
+# --- the trajectory stage ---------------------------------------------------------------------
+
+
+@dataclass
+class LinkResult:
+    """Output of :func:`link_tracks` over F frames: ``uv`` (F, 2) (NaN where no ball),
+    ``visible`` (F,), ``source`` (F,) int8 (0 none, 1 detected, 2 filled), and counts:
+    ``tracks`` chosen pieces, ``outliers`` removed, ``filled`` frames; ``tracklets`` the chosen
+    pieces themselves (frames, candidate indices, points), for inspection."""
+
+    uv: FloatArray
+    visible: NDArray[np.bool_]
+    source: NDArray[np.int8]
+    tracks: int
+    outliers: int
+    filled: int
+    tracklets: list = field(default_factory=list)
+
+
+@dataclass
+class _Tracklet:
+    frames: list[int]
+    idx: list[int]
+    pts: list[FloatArray]
+    weight: float = 0.0
+    scores: list[float] = field(default_factory=list)
+
+    @property
+    def start(self) -> int:
+        return self.frames[0]
+
+    @property
+    def end(self) -> int:
+        return self.frames[-1]
+
+
+def _quadratic_predict(frames: FloatArray, pts: FloatArray, at: FloatArray) -> FloatArray:
+    """Least-squares polynomial (degree 2, or lower with few points) of pts (N, 2) over frames
+    (N,), evaluated at ``at`` (M,) -> (M, 2). Frames are centred for conditioning."""
+    deg = min(2, len(frames) - 1)
+    c = frames.mean()
+    x = frames - c
+    # Normal equations of a tiny Vandermonde system: far cheaper than a general fit.
+    V = x[:, None] ** np.arange(deg + 1)
+    A = V.T @ V
+    A[np.diag_indices_from(A)] += 1e-9
+    coef = np.linalg.solve(A, V.T @ pts)
+    return (np.asarray(at, np.float64)[:, None] - c) ** np.arange(deg + 1) @ coef
+
+
+def link_tracks(
+    cands: list[FloatArray],
+    breaks: NDArray[np.bool_],
+    width: int,
+    config: TrackConfig | None = None,
+) -> LinkResult:
+    """Pick the ball among per-frame candidates over a whole video.
+
+    ``cands`` F arrays (K_f, >= 3) of candidates (u, v, score, ...) in consecutive (distinct)
+    frames; ``breaks`` (F,) True where a new shot starts (no tracklet spans it); ``width`` of
+    the frame in px (pixel settings scale with it). See the module docstring.
+    """
+    cfg = config or TrackConfig()
+    F = len(cands)
+    breaks = _flags(breaks, F, "breaks")
+    _check_int("link_tracks", "width", width, 16)
+    cands = [np.asarray(c, dtype=np.float64) for c in cands]
+    for f, c in enumerate(cands):
+        if c.ndim != 2 or c.shape[1] < 3 or not np.isfinite(c[:, :3]).all():
+            raise ValueError(f"cands[{f}] must be finite (K, >= 3) arrays of (u, v, score, ...)")
+    ref = width / REFERENCE_WIDTH
+    segment = np.cumsum(breaks) if F else np.zeros(0, int)
+    claimed = [np.zeros(len(c), bool) for c in cands]
+    tried = [np.zeros(len(c), bool) for c in cands]
+    tracklets: list[_Tracklet] = []
+    for t, ia, ib, ic in _seeds(cands, segment, ref, cfg):
+        # A candidate already inside a grown tracklet, kept or not, seeds nothing new: the
+        # tracklet through it has been followed as far as it goes.
+        if tried[t][ib] or claimed[t - 1][ia] or claimed[t + 1][ic]:
+            continue
+        tr = _Tracklet(
+            [t - 1, t, t + 1],
+            [ia, ib, ic],
+            [cands[t - 1][ia, :2], cands[t][ib, :2], cands[t + 1][ic, :2]],
+        )
+        _grow(tr, cands, claimed, segment, ref, cfg, +1)
+        _grow(tr, cands, claimed, segment, ref, cfg, -1)
+        for f, i in zip(tr.frames, tr.idx, strict=True):
+            tried[f][i] = True
+        pts = np.array(tr.pts)
+        path = float(np.hypot(*np.diff(pts, axis=0).T).sum())
+        scores = np.array([cands[f][i, 2] for f, i in zip(tr.frames, tr.idx, strict=True)])
+        speed = path / (tr.end - tr.start)
+        if (
+            len(tr.frames) < cfg.min_detections
+            or path < cfg.min_path_px * ref
+            or scores.mean() < cfg.min_mean_score
+            or speed < cfg.min_speed_px * ref
+            or _roughness(np.asarray(tr.frames, np.float64), pts, cfg.fit_window)
+            > cfg.max_roughness_px * ref
+        ):
+            continue
+        for f, i in zip(tr.frames, tr.idx, strict=True):
+            claimed[f][i] = True
+        tr.weight = float(scores.sum()) - cfg.track_cost
+        tr.scores = scores.tolist()
+        tracklets.append(tr)
+    chosen = _select(tracklets, F, cfg)
+    result = _assemble(chosen, F, segment, ref, cfg)
+    result.tracklets = chosen
+    return result
+
+
+def _seeds(
+    cands: list[FloatArray], segment: NDArray, ref: float, cfg: TrackConfig
+) -> list[tuple[int, int, int, int]]:
+    """Triplets (t, a, b, c) of candidates in frames t-1, t, t+1 that move with a nearly
+    constant velocity, best (highest summed score, then smallest acceleration) first."""
+    vmax = cfg.max_speed * REFERENCE_WIDTH * ref
+    rows: list[tuple[float, float, int, int, int, int]] = []
+    for t in range(1, len(cands) - 1):
+        if segment[t - 1] != segment[t + 1]:
+            continue
+        A, B, C = (c[c[:, 2] >= cfg.min_seed_score] for c in cands[t - 1 : t + 2])
+        ia, ib, ic = (np.nonzero(c[:, 2] >= cfg.min_seed_score)[0] for c in cands[t - 1 : t + 2])
+        if not (len(A) and len(B) and len(C)):
+            continue
+        v1 = B[None, :, :2] - A[:, None, :2]  # (a, b, 2)
+        v2 = C[None, :, :2] - B[:, None, :2]  # (b, c, 2)
+        s1, s2 = np.hypot(v1[..., 0], v1[..., 1]), np.hypot(v2[..., 0], v2[..., 1])
+        acc = np.linalg.norm(v2[None, :, :, :] - v1[:, :, None, :], axis=-1)  # (a, b, c)
+        speed = np.maximum(s1[:, :, None], s2[None, :, :])
+        ok = (
+            (s1[:, :, None] <= vmax)
+            & (s2[None, :, :] <= vmax)
+            & (acc <= cfg.seed_accel_px * ref + cfg.seed_accel_frac * speed)
+            & (speed >= 0.5 * ref)
+        )
+        for a, b, c in zip(*np.nonzero(ok), strict=True):
+            score = A[a, 2] + B[b, 2] + C[c, 2]
+            rows.append((-score, float(acc[a, b, c]), t, int(ia[a]), int(ib[b]), int(ic[c])))
+    rows.sort()
+    return [(t, a, b, c) for _, _, t, a, b, c in rows]
+
+
+def _grow(
+    tr: _Tracklet,
+    cands: list[FloatArray],
+    claimed: list[NDArray[np.bool_]],
+    segment: NDArray,
+    ref: float,
+    cfg: TrackConfig,
+    step: int,
+) -> None:
+    """Extend a tracklet forward (step +1) or backward (-1) along its local quadratic fit."""
+    F = len(cands)
+    f = tr.frames[-1] if step > 0 else tr.frames[0]
+    seg = segment[f]
+    misses = 0
+    while True:
+        f += step
+        if not (0 <= f < F) or segment[f] != seg:
+            return
+        if step > 0:
+            fr, pts = tr.frames[-cfg.fit_window :], tr.pts[-cfg.fit_window :]
+        else:
+            fr, pts = tr.frames[: cfg.fit_window], tr.pts[: cfg.fit_window]
+        fr_a, pts_a = np.asarray(fr, np.float64), np.asarray(pts)
+        pred = _quadratic_predict(fr_a, pts_a, np.array([float(f)]))[0]
+        end = -1 if step > 0 else 0
+        near = -2 if step > 0 else 1
+        speed = float(np.hypot(*(pts_a[end] - pts_a[near]))) / abs(fr_a[end] - fr_a[near])
+        gate = (cfg.gate_px * ref + cfg.gate_frac * speed) * (1.0 + 0.5 * misses)
+        c = cands[f]
+        found = False
+        if len(c):
+            d = np.hypot(c[:, 0] - pred[0], c[:, 1] - pred[1])
+            d[claimed[f]] = np.inf
+            j = int(np.argmin(d))
+            if d[j] <= gate:
+                found = True
+                if step > 0:
+                    tr.frames.append(f)
+                    tr.idx.append(j)
+                    tr.pts.append(c[j, :2])
+                else:
+                    tr.frames.insert(0, f)
+                    tr.idx.insert(0, j)
+                    tr.pts.insert(0, c[j, :2])
+                misses = 0
+        if not found:
+            misses += 1
+            if misses > cfg.max_gap:
+                return
+
+
+def _roughness(frames: FloatArray, pts: FloatArray, window: int) -> float:
+    """Median distance of a tracklet's points (N, 2) from the quadratic fit of their
+    neighbours (``window`` points around each, itself left out): a ball in flight follows a
+    smooth path to a few tenths of a pixel, a hand or a flicker of noise does not."""
+    n, half = len(frames), window // 2
+    out = []
+    for i in range(n):
+        idx = np.r_[max(0, i - half) : i, i + 1 : min(n, i + half + 1)]
+        if len(idx) >= 4:
+            pred = _quadratic_predict(frames[idx], pts[idx], frames[i : i + 1])[0]
+            out.append(math.hypot(*(pts[i] - pred)))
+    return float(np.median(out)) if out else 0.0
+
+
+def _select(tracklets: list[_Tracklet], F: int, cfg: TrackConfig) -> list[_Tracklet]:
+    """At most one tracklet per frame, the assignment of largest total score (Viterbi over the
+    tracklets alive at each frame). A frame in a tracklet earns its candidate's score (0 in
+    a gap); starting a tracklet costs ``track_cost``, switching straight from one to another
+    ``switch_cost``. So two tracklets that overlap (one grown a few frames past a bounce) are
+    both kept, the weaker one trimmed. Returns the chosen pieces, in time order."""
+    good = [t for t in tracklets if t.weight > 0]
+    if not good:
+        return []
+    alive: list[list[int]] = [[] for _ in range(F)]
+    for k, t in enumerate(good):
+        for f in range(t.start, t.end + 1):
+            alive[f].append(k)
+    gain = [dict(zip(t.frames, t.scores, strict=True)) for t in good]
+    prev: dict[int, float] = {-1: 0.0}
+    back: list[dict[int, int]] = []
+    for f in range(F):
+        ranked = sorted(prev.items(), key=lambda kv: -kv[1])
+        cur = {-1: ranked[0][1]}
+        bp = {-1: ranked[0][0]}
+        for k in alive[f]:
+            options = [(prev.get(-1, -np.inf) - cfg.track_cost, -1)]
+            if k in prev:
+                options.append((prev[k], k))
+            for j, value in ranked[:3]:
+                if j not in (-1, k):
+                    options.append((value - cfg.switch_cost, j))
+                    break
+            value, j = max(options)
+            cur[k] = value + gain[k].get(f, 0.0)
+            bp[k] = j
+        back.append(bp)
+        prev = cur
+    state = max(prev.items(), key=lambda kv: kv[1])[0]
+    owner = np.full(F, -1)
+    for f in range(F - 1, -1, -1):
+        owner[f] = state
+        state = back[f][state]
+    pieces: list[_Tracklet] = []
+    f = 0
+    while f < F:
+        k = owner[f]
+        g = f
+        while g + 1 < F and owner[g + 1] == k:
+            g += 1
+        if k >= 0:
+            t = good[k]
+            keep = [n for n, fr in enumerate(t.frames) if f <= fr <= g]
+            if keep:
+                pieces.append(
+                    _Tracklet(
+                        [t.frames[n] for n in keep],
+                        [t.idx[n] for n in keep],
+                        [t.pts[n] for n in keep],
+                        t.weight,
+                        [t.scores[n] for n in keep],
+                    )
+                )
+        f = g + 1
+    return pieces
+
+
+def _assemble(
+    chosen: list[_Tracklet], F: int, segment: NDArray, ref: float, cfg: TrackConfig
+) -> LinkResult:
+    uv = np.full((F, 2), np.nan)
+    source = np.zeros(F, np.int8)
+    owner = np.full(F, -1)
+    outliers = 0
+    fits: list[tuple[FloatArray, FloatArray]] = []
+    for k, tr in enumerate(chosen):
+        frames = np.asarray(tr.frames, np.float64)
+        pts = np.asarray(tr.pts)
+        keep = _inliers(frames, pts, ref, cfg)
+        outliers += int((~keep).sum())
+        frames, pts = frames[keep], pts[keep]
+        fits.append((frames, pts))
+        for f, p in zip(frames.astype(int), pts, strict=True):
+            if owner[f] < 0:
+                uv[f], source[f], owner[f] = p, 1, k
+    filled = 0
+    # Gaps inside a tracklet: the local fit of the points on both sides.
+    for k, (frames, pts) in enumerate(fits):
+        fi = frames.astype(int)
+        for a, b in zip(fi[:-1], fi[1:], strict=True):
+            if 1 < b - a <= cfg.max_gap + 1:
+                gap = np.arange(a + 1, b)
+                free = gap[owner[gap] < 0]
+                if len(free):
+                    uv[free] = _local_fit(frames, pts, free, cfg.fit_window)
+                    source[free], owner[free] = 2, k
+                    filled += len(free)
+    # Gaps between consecutive tracklets that meet (a bounce or a hit seen from both sides).
+    for k in range(len(fits) - 1):
+        (fa, pa), (fb, pb) = fits[k], fits[k + 1]
+        a, b = int(fa[-1]), int(fb[0])
+        if not (1 < b - a <= cfg.bridge_gap + 1) or segment[a] != segment[b]:
+            continue
+        gap = np.arange(a + 1, b)
+        from_a = _quadratic_predict(fa[-cfg.fit_window :], pa[-cfg.fit_window :], gap.astype(float))
+        from_b = _quadratic_predict(fb[: cfg.fit_window], pb[: cfg.fit_window], gap.astype(float))
+        speed = float(np.hypot(*(pa[-1] - pb[0]))) / (b - a)
+        if np.hypot(*(from_a - from_b).T).min() > cfg.gate_px * ref + cfg.gate_frac * speed:
+            continue
+        nearer_a = (gap - a) <= (b - gap)
+        uv[gap] = np.where(nearer_a[:, None], from_a, from_b)
+        source[gap] = 2
+        filled += len(gap)
+    visible = source > 0
+    return LinkResult(uv, visible, source, len(chosen), outliers, filled)
+
+
+def _local_fit(frames: FloatArray, pts: FloatArray, at: NDArray, window: int) -> FloatArray:
+    """Quadratic fits of the ``window`` points nearest in time to each frame of ``at``."""
+    out = np.empty((len(at), 2))
+    for n, f in enumerate(at):
+        near = np.argsort(np.abs(frames - f), kind="stable")[:window]
+        out[n] = _quadratic_predict(frames[near], pts[near], np.array([float(f)]))[0]
+    return out
+
+
+def _inliers(frames: FloatArray, pts: FloatArray, ref: float, cfg: TrackConfig) -> NDArray:
+    """Points within ``outlier_px + outlier_frac x speed`` of the quadratic fit of their
+    ``fit_window - 1`` nearest neighbours in the tracklet (the point itself left out; one-sided
+    at the ends, so a bad last point before a bounce is caught too)."""
+    n = len(frames)
+    keep = np.ones(n, bool)
+    if n < cfg.fit_window:
+        return keep
+    order = np.arange(n)
+    for i in range(n):
+        others = np.delete(order, i)
+        idx = np.sort(others[np.argsort(np.abs(others - i), kind="stable")[: cfg.fit_window - 1]])
+        pred = _quadratic_predict(frames[idx], pts[idx], frames[i : i + 1])[0]
+        near = idx[np.argsort(np.abs(idx - i), kind="stable")[:2]]
+        speed = float(np.hypot(*(pts[near[0]] - pts[near[1]]))) / max(
+            abs(frames[near[0]] - frames[near[1]]), 1.0
+        )
+        limit = cfg.outlier_px * ref + cfg.outlier_frac * speed
+        # Extrapolated (all neighbours on one side) fits are looser than interpolated ones.
+        if idx[0] > i or idx[-1] < i:
+            limit *= 2.0
+        if np.hypot(*(pts[i] - pred)) > limit:
+            keep[i] = False
+    return keep
+
+
+# --- the pipeline stage -----------------------------------------------------------------------
+
+
+class BallTracker:
+    """The pipeline's ball stage (docs/api-contract.md, "Pipeline frame stages").
+
+    ``update`` runs the detector on each frame and writes a provisional ``ball_u``, ``ball_v``,
+    ``ball_visible`` (the candidate nearest the short-term prediction, or the best one);
+    ``finish`` links the candidates of the whole video (:func:`link_tracks`) and rewrites those
+    columns, with the ball only on matchplay frames when the tracks say which those are.
+    ``stats``: ``frames``, ``duplicate_frames``, ``cuts``, ``ball_detected`` (frames with a
+    linked detection), ``ball_filled`` (gap frames filled), ``ball_outliers`` (dropped) and
+    ``ball_lost`` (matchplay frames without a ball).
+    """
+
+    name = "ball"
+
+    def __init__(self, config: BallConfig | None = None, detector: Detector | None = None):
+        self.config = config or BallConfig()
+        self.detector: Detector = detector or ClassicDetector(self.config.detector)
+        self.stats: dict[str, int] = {}
+        self._reset()
+
+    def _reset(self) -> None:
+        self._frames: list[int] = []
+        self._results: list[FrameCandidates] = []
+        self._width = 0
+        self._recent: deque[FloatArray] = deque(maxlen=2)
+        self.stats = dict.fromkeys(
+            (
+                "frames",
+                "duplicate_frames",
+                "cuts",
+                "ball_detected",
+                "ball_filled",
+                "ball_outliers",
+                "ball_lost",
+            ),
+            0,
+        )
+
+    def update(self, frame_index: int, t: float, bgr: NDArray[np.uint8], row: dict) -> None:
+        res = self.detector.detect(bgr)
+        self._frames.append(int(frame_index))
+        self._results.append(res)
+        self._width = bgr.shape[1]
+        self.stats["frames"] += 1
+        self.stats["duplicate_frames"] += res.status == "duplicate"
+        self.stats["cuts"] += res.status == "cut"
+        uv = self._provisional(res)
+        if uv is None:
+            row["ball_u"] = row["ball_v"] = float("nan")
+            row["ball_visible"] = False
+        else:
+            row["ball_u"], row["ball_v"], row["ball_visible"] = float(uv[0]), float(uv[1]), True
+
+    def _provisional(self, res: FrameCandidates) -> FloatArray | None:
+        if res.status == "duplicate":
+            return self._recent[-1] if self._recent else None
+        if res.status == "cut":
+            self._recent.clear()
+        c = res.cands
+        if not len(c):
+            self._recent.clear()
+            return None
+        if len(self._recent) == 2:
+            pred = 2 * self._recent[-1] - self._recent[-2]
+        elif self._recent:
+            pred = self._recent[-1]
+        else:
+            pred = None
+        best = c[0, :2]
+        if pred is not None:
+            d = np.hypot(c[:, 0] - pred[0], c[:, 1] - pred[1])
+            j = int(np.argmin(d))
+            if d[j] <= self.config.track.gate_px * 4 * self._width / REFERENCE_WIDTH:
+                best = c[j, :2]
+        self._recent.append(best.copy())
+        return best
+
+    def finish(self, tracks: pd.DataFrame) -> pd.DataFrame:
+        out = tracks.copy()
+        n = len(self._frames)
+        frame_col = out["frame"].to_numpy(dtype=np.int64)
+        uv_all, vis_all, src_all = self.track_arrays(
+            out["matchplay"].to_numpy(dtype=bool) if "matchplay" in out else None, frame_col
+        )
+        if n:
+            out["ball_u"], out["ball_v"] = uv_all[:, 0], uv_all[:, 1]
+            out["ball_visible"] = vis_all
+        self.stats["ball_detected"] = int((src_all == 1).sum())
+        if "matchplay" in out:
+            self.stats["ball_lost"] = int((out["matchplay"].to_numpy(bool) & ~vis_all).sum())
+        else:
+            self.stats["ball_lost"] = int((~vis_all).sum())
+        return out
+
+    def track_arrays(
+        self, matchplay: NDArray[np.bool_] | None = None, frames: NDArray[np.int64] | None = None
+    ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int8]]:
+        """The linked track over the frames seen (or ``frames``, by index): ``uv`` (N, 2),
+        ``visible`` (N,), ``source`` (N,) (0 none, 1 detected, 2 filled or repeated).
+        ``matchplay`` (N,) restricts the ball to those frames and breaks tracklets at the
+        others."""
+        seen = np.asarray(self._frames, dtype=np.int64)
+        frames = seen if frames is None else np.asarray(frames, dtype=np.int64)
+        N = len(frames)
+        mp = np.ones(N, bool) if matchplay is None else _flags(matchplay, N, "matchplay")
+        pos = {f: k for k, f in enumerate(seen.tolist())}
+        if any(f not in pos for f in frames.tolist()):
+            raise ValueError("tracks has frames that the ball stage did not see")
+        # Distinct matchplay frames are linked; repeats copy the frame they repeat.
+        distinct: list[int] = []
+        cands: list[FloatArray] = []
+        breaks: list[bool] = []
+        repeat_of = np.full(N, -1)
+        brk = True
+        for r, f in enumerate(frames.tolist()):
+            res = self._results[pos[f]]
+            if not mp[r]:
+                brk = True
+                continue
+            if res.status == "duplicate" and distinct:
+                repeat_of[r] = len(distinct) - 1
+                continue
+            distinct.append(r)
+            cands.append(res.cands)
+            breaks.append(brk or res.status == "cut")
+            brk = False
+        link = link_tracks(cands, np.asarray(breaks, bool), max(self._width, 16), self.config.track)
+        uv = np.full((N, 2), np.nan)
+        src = np.zeros(N, np.int8)
+        rows = np.asarray(distinct, dtype=int)
+        if len(rows):
+            uv[rows], src[rows] = link.uv, link.source
+        rep = np.nonzero(repeat_of >= 0)[0]
+        if len(rep):
+            uv[rep] = link.uv[repeat_of[rep]]
+            src[rep] = np.where(link.visible[repeat_of[rep]], 2, 0)
+        self.stats["ball_filled"] = link.filled
+        self.stats["ball_outliers"] = link.outliers
+        return uv, src > 0, src
+
+
+def make_ball_tracker(model: str | None = None, config: BallConfig | None = None) -> BallTracker:
+    """The ball stage: the classic detector, or the TrackNet at ``model`` (ours, .safetensors,
+    or the public PyTorch TrackNet's state dict) feeding the same trajectory stage."""
+    if model is None:
+        return BallTracker(config)
+    from courtnav.extract.tracknet import NetworkDetector, load_ball_model
+
+    return BallTracker(config, NetworkDetector(load_ball_model(model)))

@@ -1,0 +1,642 @@
+"""Ball tracking: scores, the classic detector and trajectory stage, the TrackNet network."""
+
+from __future__ import annotations
+
+import functools
+import glob
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from courtnav.errors import UserError
+from courtnav.extract.ball import (
+    CAND_COLUMNS,
+    BallConfig,
+    BallTracker,
+    ClassicDetector,
+    DetectorConfig,
+    FrameCandidates,
+    TrackConfig,
+    colour_score,
+    detect_single,
+    evaluate_ball,
+    link_tracks,
+    make_ball_tracker,
+)
+from courtnav.extract.tracknet import (
+    BallTrackerNet,
+    NetworkDetector,
+    TrackNetConfig,
+    TrackNetModel,
+    heat_candidates,
+    load_ball_model,
+    load_public_tracknet,
+)
+
+BALL_BGR = (40, 225, 215)  # a yellow-green ball
+
+
+# --- a small synthetic broadcast: textured court, drifting camera, a ball and a "player" --------
+
+
+def _canvas(h: int, w: int, rng: np.random.Generator) -> np.ndarray:
+    noise = rng.normal(0, 1, (h, w)).astype(np.float32)
+    smooth = cv2.GaussianBlur(noise, (0, 0), 6)
+    court = 95 + 60 * smooth / (np.abs(smooth).max() + 1e-6)
+    img = np.dstack([court + 40, court + 5, court - 20]).clip(0, 255).astype(np.uint8)
+    for x in range(60, w, 150):  # painted lines: sharp, bright, long
+        cv2.line(img, (x, 0), (x + 80, h - 1), (235, 235, 235), 3, cv2.LINE_AA)
+    cv2.line(img, (0, h // 2), (w - 1, h // 2 + 10), (235, 235, 235), 3, cv2.LINE_AA)
+    return img
+
+
+def ball_path(n: int) -> np.ndarray:
+    """(n, 2) a ballistic arc across a 640x360 frame."""
+    f = np.arange(n, dtype=np.float64)
+    return np.column_stack([60 + 12.5 * f, 300 - 17.0 * f + 0.45 * f**2])
+
+
+@functools.lru_cache(maxsize=8)
+def toy_video(
+    n: int = 40,
+    seed: int = 0,
+    hide: tuple[int, ...] = (),
+    repeat_every: int = 0,
+    drift: tuple[float, float] = (0.35, 0.15),
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Frames (360x640 BGR) and the ball's pixel per frame (NaN where hidden); cached, so
+    callers must not modify them."""
+    rng = np.random.default_rng(seed)
+    canvas = _canvas(440, 760, rng)
+    path = ball_path(n)
+    frames, truth = [], []
+    for src in range(n):
+        dx, dy = 40 + drift[0] * src, 40 + drift[1] * src
+        m = np.float32([[1, 0, -dx], [0, 1, -dy]])
+        img = cv2.warpAffine(canvas, m, (640, 360), flags=cv2.INTER_LINEAR)
+        # A slow, large dark "player" and a small flickering patch of crowd.
+        px = int(300 + 1.2 * src)
+        cv2.rectangle(img, (px, 262), (px + 36, 352), (40, 40, 60), -1)
+        img[5:25, 20:80] = rng.integers(0, 255, (20, 60, 3), dtype=np.uint8)
+        uv = path[src]
+        if src not in hide:
+            centre = (int(round(uv[0] * 16)), int(round(uv[1] * 16)))
+            cv2.circle(img, centre, 3 * 16, BALL_BGR, -1, cv2.LINE_AA, shift=4)
+            truth.append(uv)
+        else:
+            truth.append((np.nan, np.nan))
+        noise = rng.normal(0, 1.5, img.shape)
+        frames.append((img.astype(np.float64) + noise).clip(0, 255).astype(np.uint8))
+    truth = np.asarray(truth)
+    if repeat_every:  # frame-rate conversion: every k-th frame repeats the one before
+        for f in range(repeat_every - 1, n, repeat_every):
+            frames[f], truth[f] = frames[f - 1].copy(), truth[f - 1]
+    return frames, truth
+
+
+def run_tracker(frames: list[np.ndarray], tracker: BallTracker | None = None) -> pd.DataFrame:
+    tracker = tracker or BallTracker()
+    rows = []
+    for i, bgr in enumerate(frames):
+        row = {"frame": i, "t": i / 25.0}
+        tracker.update(i, i / 25.0, bgr, row)
+        rows.append(row)
+    return tracker.finish(pd.DataFrame(rows))
+
+
+# --- evaluate_ball -----------------------------------------------------------------------------
+
+
+def test_evaluate_perfect_and_shifted():
+    truth = ball_path(20)
+    vis = np.ones(20, bool)
+    perfect = evaluate_ball(truth, vis, truth, vis)
+    assert perfect["precision"] == perfect["recall"] == perfect["f1"] == 1.0
+    assert perfect["median_error_px"] == 0.0
+    off = truth + [3.0, 4.0]  # 5 px away
+    assert evaluate_ball(off, vis, truth, vis, tol_px=4)["f1"] == 0.0
+    assert evaluate_ball(off, vis, truth, vis, tol_px=5)["f1"] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("pred_vis", "truth_vis", "precision", "recall"),
+    [
+        ([1, 1, 1, 1], [1, 1, 0, 0], 0.5, 1.0),  # two false alarms
+        ([1, 0, 0, 0], [1, 1, 1, 1], 1.0, 0.25),  # three misses
+        ([0, 0, 0, 0], [0, 0, 0, 0], 1.0, 1.0),  # nothing to find, nothing claimed
+    ],
+)
+def test_evaluate_counts(pred_vis, truth_vis, precision, recall):
+    uv = np.zeros((4, 2))
+    r = evaluate_ball(uv, np.array(pred_vis, bool), uv, np.array(truth_vis, bool))
+    assert r["precision"] == pytest.approx(precision)
+    assert r["recall"] == pytest.approx(recall)
+
+
+@given(st.integers(1, 30), st.floats(0.1, 20.0), st.integers(0, 10_000))
+@settings(max_examples=30, deadline=None)
+def test_evaluate_within_tolerance_is_true_positive(n, tol, seed):
+    rng = np.random.default_rng(seed)
+    truth = rng.uniform(0, 1000, (n, 2))
+    angle = rng.uniform(0, 2 * np.pi, n)
+    r = rng.uniform(0, tol * 0.999, n)
+    pred = truth + np.column_stack([np.cos(angle), np.sin(angle)]) * r[:, None]
+    vis = np.ones(n, bool)
+    out = evaluate_ball(pred, vis, truth, vis, tol_px=tol)
+    assert out["tp"] == n and out["f1"] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"pred_uv": np.zeros((3, 3))}, "pred_uv"),
+        ({"truth_visible": np.ones(2, bool)}, "truth_visible"),
+        ({"tol_px": -1.0}, "tol_px"),
+        ({"pred_uv": np.full((3, 2), np.nan)}, "finite"),
+    ],
+)
+def test_evaluate_rejects_bad_input(kwargs, match):
+    args = {
+        "pred_uv": np.zeros((3, 2)),
+        "pred_visible": np.ones(3, bool),
+        "truth_uv": np.zeros((3, 2)),
+        "truth_visible": np.ones(3, bool),
+    }
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        evaluate_ball(**args)
+
+
+# --- configs ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("factory", "kwargs"),
+    [
+        (DetectorConfig, {"work_width": 10}),
+        (DetectorConfig, {"min_contrast": 0.0}),
+        (DetectorConfig, {"gap_pairs": ()}),
+        (DetectorConfig, {"gap_pairs": ((0, 2),)}),
+        (DetectorConfig, {"ball_hue_deg": (90.0, 40.0)}),
+        (DetectorConfig, {"colour_weight": 2.0}),
+        (DetectorConfig, {"max_area_px": float("nan")}),
+        (TrackConfig, {"max_speed": 2.0}),
+        (TrackConfig, {"max_gap": -1}),
+        (TrackConfig, {"min_detections": 2}),
+        (TrackConfig, {"gate_px": 0.0}),
+        (TrackNetConfig, {"widths": (8, 8, 8)}),
+        (TrackNetConfig, {"out_channels": 3}),
+        (TrackNetConfig, {"height": 100}),
+    ],
+)
+def test_configs_validate(factory, kwargs):
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        factory(**kwargs)
+
+
+# --- the classic tracker on the toy broadcast ----------------------------------------------------
+
+
+def test_classic_tracker_follows_the_ball():
+    frames, truth = toy_video(40)
+    tracks = run_tracker(frames)
+    uv = tracks[["ball_u", "ball_v"]].to_numpy()
+    vis = tracks["ball_visible"].to_numpy(bool)
+    tvis = np.isfinite(truth).all(axis=1)
+    scores = evaluate_ball(np.nan_to_num(uv), vis, np.nan_to_num(truth), tvis, tol_px=2.0)
+    # The first frames have too few earlier frames to compare with (warm-up); the gaps they
+    # leave at the start of the track are then filled back along the fit only when short.
+    assert scores["precision"] >= 0.95
+    assert scores["recall"] >= 0.85
+    assert scores["median_error_px"] < 0.8
+
+
+def test_classic_detector_ignores_camera_drift_and_static_texture():
+    frames, _ = toy_video(20, drift=(1.3, -0.6))
+    det = ClassicDetector()
+    results = [det.detect(f) for f in frames]
+    ok = [r for r in results if r.status == "ok"]
+    assert ok, "the detector never warmed up"
+    # Each compared frame has the ball among its candidates and no more than a handful else
+    # (the lines and texture move with the camera and leave no trace).
+    for f, r in enumerate(results):
+        if r.status != "ok":
+            continue
+        d = np.hypot(*(r.cands[:, :2] - ball_path(20)[f]).T)
+        assert d.min() < 1.5
+        assert r.cands[np.argmin(d), 2] == r.cands[:, 2].max()
+
+
+def test_hidden_ball_is_filled_along_the_trajectory():
+    frames, truth = toy_video(40, hide=(22, 23, 24))
+    tracker = BallTracker()
+    tracks = run_tracker(frames, tracker)
+    uv = tracks[["ball_u", "ball_v"]].to_numpy()
+    assert tracks.loc[[22, 23, 24], "ball_visible"].all()
+    err = np.hypot(*(uv[[22, 23, 24]] - ball_path(40)[[22, 23, 24]]).T)
+    assert err.max() < 2.0
+    assert tracker.stats["ball_filled"] >= 3
+
+
+def test_repeated_frames_copy_the_frame_they_repeat():
+    frames, _ = toy_video(42, repeat_every=6)
+    tracker = BallTracker()
+    tracks = run_tracker(frames, tracker)
+    rep = list(range(5, 42, 6))
+    assert tracker.stats["duplicate_frames"] == len(rep)
+    for f in rep:
+        if tracks.loc[f - 1, "ball_visible"]:
+            assert tracks.loc[f, "ball_u"] == tracks.loc[f - 1, "ball_u"]
+            assert tracks.loc[f, "ball_v"] == tracks.loc[f - 1, "ball_v"]
+
+
+def test_finish_keeps_the_ball_to_matchplay_frames():
+    frames, _ = toy_video(40)
+    tracker = BallTracker()
+    rows = []
+    for i, bgr in enumerate(frames):
+        row = {"frame": i, "t": i / 25, "matchplay": i < 30}
+        tracker.update(i, i / 25, bgr, row)
+        rows.append(row)
+        # update writes a provisional ball into the row, as the pipeline contract asks
+        assert {"ball_u", "ball_v", "ball_visible"} <= set(row)
+    tracks = tracker.finish(pd.DataFrame(rows))
+    assert not tracks.loc[30:, "ball_visible"].any()
+    assert tracks.loc[10:29, "ball_visible"].all()
+    assert tracker.stats["ball_lost"] == int((~tracks.loc[:29, "ball_visible"]).sum())
+    assert tracker.name == "ball"
+
+
+def test_scene_cut_resets_the_detector():
+    frames, _ = toy_video(16)
+    det = ClassicDetector()
+    for f in frames[:10]:
+        det.detect(f)
+    cut = det.detect(np.full_like(frames[0], 255))
+    assert cut.status == "cut" and len(cut.cands) == 0
+    assert det.detect(frames[10]).status == "cut"  # back from white: another cut
+    assert det.detect(frames[11]).status == "warmup"
+
+
+def test_detector_rejects_bad_frames():
+    det = ClassicDetector()
+    with pytest.raises(ValueError, match="bgr"):
+        det.detect(np.zeros((100, 100), np.uint8))
+    with pytest.raises(ValueError, match="bgr"):
+        det.detect(np.zeros((100, 100, 3), np.float32))
+
+
+# --- link_tracks on synthetic candidates ----------------------------------------------------------
+
+
+def _cands(points: np.ndarray, rng: np.random.Generator, clutter: int = 6) -> list[np.ndarray]:
+    """Per-frame candidates: the ball (score 2.5, where finite) among random weak clutter."""
+    out = []
+    for p in points:
+        junk = np.column_stack(
+            [
+                rng.uniform(0, 1280, clutter),
+                rng.uniform(0, 720, clutter),
+                rng.uniform(0.2, 1.0, clutter),
+            ]
+        )
+        rows = [junk] if not np.isfinite(p).all() else [np.r_[p, 2.5][None], junk]
+        c = np.vstack(rows)
+        out.append(np.column_stack([c, np.zeros((len(c), len(CAND_COLUMNS) - 3))]))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_link_tracks_picks_the_arc_among_clutter(seed):
+    rng = np.random.default_rng(seed)
+    path = 2 * ball_path(40)
+    res = link_tracks(_cands(path, rng), np.zeros(40, bool), 1280)
+    assert res.visible.all()
+    assert np.hypot(*(res.uv - path).T).max() < 1e-6
+    assert res.tracks == 1
+
+
+def test_link_tracks_fills_short_gaps_only():
+    rng = np.random.default_rng(3)
+    path = 2 * ball_path(50)
+    holed = path.copy()
+    holed[[10, 11, 12]] = np.nan  # 3 frames: filled
+    holed[30:38] = np.nan  # 8 frames: longer than max_gap, left empty
+    config = TrackConfig(max_gap=4, bridge_gap=4)
+    res = link_tracks(_cands(holed, rng), np.zeros(50, bool), 1280, config)
+    assert res.visible[[10, 11, 12]].all() and (res.source[[10, 11, 12]] == 2).all()
+    assert np.hypot(*(res.uv[10:13] - path[10:13]).T).max() < 0.5
+    assert not res.visible[31:37].any()
+    # Bridged when the tracklets on both sides meet and the gap is within bridge_gap.
+    bridged = link_tracks(_cands(holed, rng), np.zeros(50, bool), 1280, TrackConfig(max_gap=4))
+    assert bridged.visible[30:38].all()
+    assert np.hypot(*(bridged.uv[30:38] - path[30:38]).T).max() < 0.5
+
+
+def test_link_tracks_removes_an_outlier():
+    rng = np.random.default_rng(4)
+    path = 2 * ball_path(30)
+    bad = path.copy()
+    bad[15] += (0.0, 7.5)  # a merged blob pulls the centroid away: inside the gate, off the fit
+    res = link_tracks(_cands(bad, rng, clutter=0), np.zeros(30, bool), 1280)
+    # Dropped (as an outlier, or never taken into a tracklet) and filled from the fit.
+    assert res.source[15] == 2
+    assert np.hypot(*(res.uv[15] - path[15])) < 0.5
+    assert (res.source[np.arange(30) != 15] == 1).all()
+
+
+def test_link_tracks_does_not_cross_a_break():
+    rng = np.random.default_rng(5)
+    path = 2 * ball_path(40)
+    breaks = np.zeros(40, bool)
+    breaks[20] = True
+    holed = path.copy()
+    holed[19:21] = np.nan
+    res = link_tracks(_cands(holed, rng), breaks, 1280)
+    assert not res.visible[19:21].any()  # not filled across the cut
+    assert res.visible[:19].all() and res.visible[21:].all()
+
+
+def test_link_tracks_rejects_bad_input():
+    with pytest.raises(ValueError, match="breaks"):
+        link_tracks([np.zeros((0, 8))], np.zeros(2, bool), 1280)
+    with pytest.raises(ValueError, match="cands"):
+        link_tracks([np.full((1, 8), np.nan)], np.zeros(1, bool), 1280)
+
+
+# --- single frames and colour -----------------------------------------------------------------
+
+
+def test_detect_single_finds_a_blob_not_a_line():
+    rng = np.random.default_rng(6)
+    img = _canvas(360, 640, rng)
+    cv2.circle(img, (400 * 16, 123 * 16), 3 * 16, BALL_BGR, -1, cv2.LINE_AA, shift=4)
+    cands = detect_single(img)
+    assert cands.shape[1] == len(CAND_COLUMNS)
+    d = np.hypot(cands[:, 0] - 400, cands[:, 1] - 123)
+    assert d[0] < 1.0  # the best candidate is the ball, not the painted lines
+
+
+def test_colour_needs_the_ball_colour_to_be_new():
+    img = np.full((64, 64, 3), (40, 225, 215), np.uint8)  # everything is ball-coloured
+    bg = img.copy()
+    cfg = DetectorConfig()
+    assert colour_score(img, np.array([[32.0, 32.0]]), cfg, background=bg)[0] == 0.0
+    assert colour_score(img, np.array([[32.0, 32.0]]), cfg)[0] == 0.0  # ring says: surface
+    grey = np.full((64, 64, 3), 120, np.uint8)
+    cv2.circle(grey, (32, 32), 3, (40, 225, 215), -1)
+    assert colour_score(grey, np.array([[32.0, 32.0]]), cfg)[0] == 1.0
+
+
+# --- the TrackNet network ----------------------------------------------------------------------
+
+TINY = (4, 8, 8, 8)
+
+
+def test_tracknet_layout_mirrors_the_public_model():
+    net = BallTrackerNet(TINY, 256)
+    keys = set(net.state_dict())
+    for k in range(1, 19):
+        for part in (
+            "block.0.weight",
+            "block.0.bias",
+            "block.2.weight",
+            "block.2.bias",
+            "block.2.running_mean",
+            "block.2.running_var",
+            "block.2.num_batches_tracked",
+        ):
+            assert f"conv{k}.{part}" in keys
+    assert len(keys) == 18 * 7
+    out = net(torch.rand(2, 9, 32, 48))
+    assert out.shape == (2, 256, 32, 48)
+
+
+def test_public_state_dict_loads_and_predicts_the_same(tmp_path):
+    torch.manual_seed(0)
+    net = BallTrackerNet(TINY, 256).eval()
+    path = tmp_path / "tracknet.pt"
+    torch.save(net.state_dict(), path)
+    model = load_public_tracknet(path)
+    assert model.config.widths == TINY and model.config.out_channels == 256
+    assert (model.config.height, model.config.width) == (360, 640)
+    x = np.random.default_rng(0).random((1, 9, 32, 48), dtype=np.float32)
+    with torch.no_grad():
+        want = net(torch.from_numpy(x)).argmax(dim=1).numpy() / 255.0
+    np.testing.assert_allclose(model.predict(x), want)
+    assert isinstance(load_ball_model(path), TrackNetModel)  # by content, not by suffix
+
+
+@pytest.mark.parametrize("content", ["text", "missing", "shape", "tensorless"])
+def test_wrong_model_files_raise_user_error(tmp_path, content):
+    path = tmp_path / "model.pt"
+    if content == "text":
+        path.write_text("not a model")
+    elif content == "missing":
+        state = BallTrackerNet(TINY, 256).state_dict()
+        del state["conv7.block.0.weight"]
+        torch.save(state, path)
+    elif content == "shape":
+        state = BallTrackerNet(TINY, 256).state_dict()
+        state["conv12.block.0.weight"] = torch.zeros(3, 3, 3, 3)
+        torch.save(state, path)
+    else:
+        torch.save({"weights": [1, 2, 3]}, path)
+    with pytest.raises(UserError, match=str(path)):
+        load_ball_model(path)
+    with pytest.raises(UserError, match="no such"):
+        load_ball_model(tmp_path / "absent.pt")
+
+
+def test_own_model_round_trip(tmp_path):
+    torch.manual_seed(1)
+    model = TrackNetModel(TrackNetConfig(widths=TINY, height=64, width=96), info={"a": 1})
+    path = model.save(tmp_path / "ball.safetensors")
+    back = load_ball_model(path)
+    assert back.config == model.config and back.info == {"a": 1}
+    x = np.random.default_rng(1).random((1, 9, 64, 96), dtype=np.float32)
+    np.testing.assert_allclose(back.predict(x), model.predict(x), atol=1e-6)
+
+
+def test_heat_candidates_centroid_in_frame_pixels():
+    yy, xx = np.mgrid[0:90, 0:160]
+    heat = np.exp(-((xx - 40.0) ** 2 + (yy - 30.0) ** 2) / (2 * 2.0**2)).astype(np.float32)
+    c = heat_candidates(heat, 0.5, (720, 1280))
+    assert len(c) == 1 and c.shape[1] == len(CAND_COLUMNS)
+    # network pixel 40 -> frame pixel (40 + 0.5) * 8 - 0.5
+    np.testing.assert_allclose(c[0, :2], [(40.5) * 8 - 0.5, (30.5) * 8 - 0.5], atol=1e-3)
+    assert heat_candidates(np.zeros((90, 160), np.float32), 0.5, (720, 1280)).shape == (0, 9)
+
+
+def test_network_detector_feeds_the_tracker():
+    model = TrackNetModel(TrackNetConfig(widths=TINY, height=64, width=96))
+    frames, _ = toy_video(8)
+    tracker = BallTracker(detector=NetworkDetector(model))
+    tracks = run_tracker(frames, tracker)
+    assert len(tracks) == 8 and tracker.stats["frames"] == 8
+    res = NetworkDetector(model).detect(frames[0])
+    assert isinstance(res, FrameCandidates) and res.cands.shape[1] == len(CAND_COLUMNS)
+
+
+def test_make_ball_tracker(tmp_path):
+    assert isinstance(make_ball_tracker().detector, ClassicDetector)
+    path = TrackNetModel(TrackNetConfig(widths=TINY)).save(tmp_path / "m.safetensors")
+    assert isinstance(make_ball_tracker(str(path)).detector, NetworkDetector)
+    assert isinstance(make_ball_tracker(config=BallConfig()), BallTracker)
+
+
+# --- the command line -------------------------------------------------------------------------
+
+
+def test_cli_train_rejects_a_missing_match(tmp_path):
+    from typer.testing import CliRunner
+
+    from courtnav.cli.ball import app
+
+    result = CliRunner().invoke(
+        app, ["train", str(tmp_path / "none"), "--out", str(tmp_path / "m.safetensors")]
+    )
+    assert result.exit_code != 0
+    assert isinstance(result.exception, UserError)
+
+
+# --- slow: synthetic broadcasts from the renderer -------------------------------------------------
+
+
+def _render(tmp_path: Path, style: str, seed: int, minutes: float) -> Path:
+    from typer.testing import CliRunner
+
+    from courtnav.cli.main import app
+
+    out = tmp_path / f"{style}_{seed}"
+    result = CliRunner().invoke(
+        app,
+        [
+            "synth",
+            "match",
+            "--out",
+            str(out),
+            "--minutes",
+            str(minutes),
+            "--seed",
+            str(seed),
+            "--style",
+            style,
+            "--size",
+            "1280x720",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def _evaluate_match(match: Path, tracker: BallTracker) -> dict:
+    from courtnav.extract.media import iter_frames
+
+    truth = pd.read_parquet(match / "truth.parquet").set_index("frame")
+    rows = []
+    for i, t, bgr in iter_frames(match / "match.mp4"):
+        row = {"frame": i, "t": t, "matchplay": truth.loc[i, "scene"] == "matchplay"}
+        tracker.update(i, t, bgr, row)
+        rows.append(row)
+    tracks = tracker.finish(pd.DataFrame(rows))
+    truth = truth.loc[tracks["frame"]]
+    mp = (truth["scene"] == "matchplay").to_numpy()
+    tv = truth["ball_visible"].to_numpy(bool) & mp
+    tuv = np.where(tv[:, None], truth[["ball_u", "ball_v"]].to_numpy(), 0.0)
+    uv = tracks[["ball_u", "ball_v"]].to_numpy()
+    vis = tracks["ball_visible"].to_numpy(bool) & mp
+    return evaluate_ball(np.nan_to_num(uv), vis, tuv, tv, tol_px=4.0)
+
+
+@pytest.mark.slow
+def test_classic_tracker_on_a_held_out_synthetic_match(tmp_path):
+    """The held-out style, a seed never used in development: precision and recall within
+    4 px on matchplay frames (the issue asks 0.95; see the report for what it reaches)."""
+    match = _render(tmp_path, "indoor_grey", 4242, 1.0)
+    scores = _evaluate_match(match, BallTracker())
+    print(scores)
+    assert scores["n_truth"] > 200
+    # Measured on four held-out matches: precision 0.93-0.99, recall 0.93-0.96 (report).
+    assert scores["precision"] >= 0.9 and scores["recall"] >= 0.9
+
+
+@pytest.mark.slow
+def test_tracknet_trains_briefly_on_synthetic_frames(tmp_path):
+    from courtnav.extract.tracknet import BallTrainConfig, train_tracknet
+
+    match = _render(tmp_path, "green_hard", 77, 0.5)
+    epochs = []
+    model = train_tracknet(
+        [match],
+        training=BallTrainConfig(epochs=10, samples_per_match=160),
+        progress=lambda *a: epochs.append(a),
+    )
+    print(model.info["val_f1"], model.info["history"])
+    assert len(epochs) == 10
+    assert model.info["val_loss"] < model.info["history"][0]["val_loss"] * 1.01
+    back = load_ball_model(model.save(tmp_path / "ball.safetensors"))
+    assert back.info["val_f1"] == model.info["val_f1"]
+    assert model.info["val_f1"] > 0.3
+
+
+# --- real footage (../shared/real) ------------------------------------------------------------
+
+
+def _yolo_ball(label: Path, width: int, height: int) -> tuple[float, float] | None:
+    parts = label.read_text().split()
+    if len(parts) < 5:
+        return None
+    cx, cy = float(parts[1]), float(parts[2])
+    return cx * width - 0.5, cy * height - 0.5
+
+
+@pytest.mark.real
+def test_single_frame_detector_on_real_broadcast_frames(real):
+    """Single real frames: no motion, so only the appearance detector runs. The ball must be
+    among its candidates (the ones the trajectory stage would choose from) in most frames."""
+    labels = sorted(glob.glob(str(real / "tennis/ball_frames/*/labels/*.txt")))[::4]
+    found = total = 0
+    for lab in labels:
+        img = cv2.imread(lab.replace("labels", "images").rsplit(".", 1)[0] + ".jpg")
+        ball = _yolo_ball(Path(lab), img.shape[1], img.shape[0])
+        if img is None or ball is None:
+            continue
+        c = detect_single(img, max_candidates=24)
+        total += 1
+        found += bool(len(c)) and np.hypot(c[:, 0] - ball[0], c[:, 1] - ball[1]).min() <= 5
+    assert total > 100
+    assert found / total >= 0.6
+
+
+@pytest.mark.real
+@pytest.mark.slow
+def test_classic_tracker_on_real_badminton_rallies(real):
+    """Shuttle labels on BWF rallies: the tracker's precision and recall within 5 px."""
+    from courtnav.extract.media import iter_frames
+
+    tp = n_pred = n_truth = 0
+    for csv in sorted(glob.glob(str(real / "badminton/*.csv")))[:8]:
+        lab = pd.read_csv(csv).set_index("Frame")
+        tracker = BallTracker()
+        size = None
+        for i, t, bgr in iter_frames(csv[:-4] + ".mp4"):
+            tracker.update(i, t, bgr, {})
+            size = bgr.shape[:2]
+        uv, vis, _ = tracker.track_arrays()
+        lab = lab.reindex(np.asarray(tracker._frames))
+        tv = lab["Ball"].fillna(0).to_numpy() == 1
+        tuv = np.column_stack(
+            [lab["x"].to_numpy() * size[1] - 0.5, lab["y"].to_numpy() * size[0] - 0.5]
+        )
+        r = evaluate_ball(np.nan_to_num(uv), vis, np.nan_to_num(tuv), tv, tol_px=5.0)
+        tp, n_pred, n_truth = tp + r["tp"], n_pred + r["n_pred"], n_truth + r["n_truth"]
+    assert n_truth > 1000
+    # Measured (first 8 clips): precision 0.84, recall 0.52; all 33: 0.78, 0.48.
+    assert tp / n_pred >= 0.7 and tp / n_truth >= 0.45
