@@ -24,7 +24,8 @@ def run(*args: str, cwd=None) -> subprocess.CompletedProcess:
 def test_help_lists_commands():
     res = run("--help")
     assert res.returncode == 0
-    assert "demo" in res.stdout
+    for command in ("demo", "synth", "extract", "hits", "ball", "train", "review", "benchmark"):
+        assert command in res.stdout
 
 
 def test_version():

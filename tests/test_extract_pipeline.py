@@ -132,3 +132,76 @@ def test_cli_extract_resumes_and_reports_bad_files(match, tmp_path):
     )
     assert again.exit_code == 0
     assert json.loads(again.stdout.strip().splitlines()[-1])["skipped_done"] == ["match"]
+
+
+@pytest.fixture(scope="module")
+def short_match(tmp_path_factory):
+    out = tmp_path_factory.mktemp("short")
+    write_match(out, MatchSpec(duration_s=25.0, seed=12, width=640, height=360))
+    return out
+
+
+@pytest.fixture(scope="module")
+def tracker_run(short_match):
+    """Every visual stage from its tracker (court, ball, near player); hits from the truth."""
+    return extract_video(
+        short_match / "match.mp4",
+        "m12",
+        ExtractConfig(oracle=("hits",)),
+        default_canonical_camera().H,
+    )
+
+
+def test_trackers_run_as_the_default_stages(tracker_run, short_match):
+    match = short_match
+    s = tracker_run.summary
+    assert {"court", "ball", "player"} <= set(s["stage_stats"])
+    assert {"court", "ball", "player"} <= set(s["stage_seconds"])
+    truth = pd.read_parquet(match / "truth.parquet").set_index("frame")
+    tracks = tracker_run.tracks.set_index("frame")
+    mp = tracks["matchplay"].to_numpy() & (truth["scene"] == "matchplay").to_numpy()
+    seen = mp & truth["ball_visible"].to_numpy(bool) & tracks["ball_visible"].to_numpy(bool)
+    err = np.hypot(
+        tracks["ball_u"].to_numpy() - truth["ball_u"].to_numpy(),
+        tracks["ball_v"].to_numpy() - truth["ball_v"].to_numpy(),
+    )[seen]
+    # The ball is found, and where found it is on the truth's pixel (640x360: 2 px is 4 at 720p).
+    assert seen.sum() >= 0.8 * (mp & truth["ball_visible"].to_numpy(bool)).sum()
+    assert np.median(err) < 2.0
+    assert s["ball_lost"] == int(
+        (~tracks["ball_visible"].to_numpy(bool))[tracks["matchplay"]].sum()
+    )
+
+
+def test_cli_extract_rejects_a_bad_ball_model(match, tmp_path):
+    bad = tmp_path / "ball.safetensors"
+    bad.write_bytes(b"not a model")
+    result = CliRunner().invoke(
+        app,
+        ["extract", str(match / "match.mp4"), "--out", str(tmp_path / "ds"), "--oracle", "hits"]
+        + ["--ball-model", str(bad)],
+    )
+    assert result.exit_code != 0
+    assert isinstance(result.exception, UserError)
+    assert "ball.safetensors" in str(result.exception)
+
+
+def test_cli_ball_track_writes_a_csv(short_match, tmp_path):
+    out = tmp_path / "ball.csv"
+    result = CliRunner().invoke(
+        app, ["ball", "track", str(short_match / "match.mp4"), "--out", str(out), "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(out)
+    assert list(table.columns) == ["frame", "t", "ball_u", "ball_v", "ball_visible"]
+    assert len(table) == len(pd.read_parquet(short_match / "truth.parquet"))
+    assert table["ball_visible"].any()
+
+
+def test_cli_ball_track_rejects_a_non_video(tmp_path):
+    bad = tmp_path / "clip.mp4"
+    bad.write_text("not a video")
+    result = CliRunner().invoke(app, ["ball", "track", str(bad), "--out", str(tmp_path / "b.csv")])
+    assert result.exit_code != 0
+    assert isinstance(result.exception, UserError)
+    assert not (tmp_path / "b.csv").exists()

@@ -7,7 +7,7 @@ import sys
 import typer
 
 from courtnav import __version__
-from courtnav.cli import benchmark, hits, synth
+from courtnav.cli import ball, benchmark, hits, synth
 from courtnav.cli.demo import demo
 from courtnav.cli.extract import extract
 from courtnav.cli.review import review
@@ -44,6 +44,7 @@ app.command(
 app.add_typer(synth.app, name="synth")
 app.add_typer(benchmark.app, name="benchmark")
 app.add_typer(hits.app, name="hits")
+app.add_typer(ball.app, name="ball")
 app.command(help="Extract episodes from broadcast videos into a dataset (resumable).")(extract)
 app.command(help="Train an image-space planner (diffusion, ACT, FCR, AE+FCR) on a dataset.")(train)
 app.command(help="List flagged episodes of a dataset and record accept/reject decisions.")(review)

@@ -57,6 +57,7 @@ class ExtractConfig:
 
     oracle: tuple[str, ...] = ()
     hits_model: str | None = None
+    ball_model: str | None = None
     matchplay: MatchplayConfig = field(default_factory=MatchplayConfig)
     episodes: EpisodeConfig = field(default_factory=EpisodeConfig)
 
@@ -75,6 +76,7 @@ class ExtractConfig:
         return {
             "oracle": list(self.oracle),
             "hits_model": self.hits_model,
+            "ball_model": self.ball_model,
             "matchplay": asdict(self.matchplay),
             "episodes": self.episodes.to_dict(),
         }
@@ -198,12 +200,16 @@ def undistorted_tracks(tracks: pd.DataFrame, width: int, height: int) -> pd.Data
 
 def default_frame_stages(config: ExtractConfig) -> list[FrameStage]:
     """The trackers for the stages not taken from the oracle, court first (the others read
-    its H). The ball tracker has not landed yet: the ball must come from the oracle."""
+    its H): the ball tracker is the classic one, or the TrackNet at ``config.ball_model``."""
     stages: list[FrameStage] = []
     if "court" not in config.oracle:
         from courtnav.extract.court import CourtStage
 
         stages.append(CourtStage())
+    if "ball" not in config.oracle:
+        from courtnav.extract.ball import make_ball_tracker
+
+        stages.append(make_ball_tracker(config.ball_model))
     if "player" not in config.oracle:
         from courtnav.extract.player import PlayerTracker
 
@@ -234,8 +240,8 @@ def extract_video(
     missing = {"court", "ball", "player"} - set(visual_oracle) - {s.name for s in stages}
     if missing:
         raise UserError(
-            f"no tracker for {sorted(missing)}: those stages have not landed yet; "
-            f"take them from a synthetic match's truth with --oracle"
+            f"no tracker for {sorted(missing)}: give one in frame_stages, or take them "
+            f"from a synthetic match's truth with --oracle"
         )
 
     # Hits first: a video without sound fails before the long decode.
