@@ -14,6 +14,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from courtnav.data import DatasetWriter, Manifest, SourceInfo
 from courtnav.errors import UserError
+from courtnav.extract.annotate import annotate_dataset, annotated_paths, check_annotate_path
 from courtnav.extract.pipeline import ExtractConfig, extract_video, parse_oracle
 
 
@@ -40,6 +41,29 @@ def extract(
     hits_model: Path | None = typer.Option(
         None, "--hits-model", help="Hit detector from `courtnav hits train` (safetensors)."
     ),
+    ball_model: Path | None = typer.Option(
+        None,
+        "--ball-model",
+        help="TrackNet weights for the ball stage: ours from `courtnav ball train` "
+        "(.safetensors) or the public PyTorch TrackNet's state dict. Default: the classic "
+        "tracker (no weights).",
+    ),
+    annotate: Path | None = typer.Option(
+        None,
+        "--annotate",
+        metavar="OUT.mp4",
+        help="Also write an annotated video (.mp4/.mkv/.mov) of each video after extraction: "
+        "court model, ball and trail, near player, hits, matchplay, episode, court map. With "
+        "several VIDEOs, one file each: OUT stem + '_' + video id (e.g. ann_match.mp4).",
+    ),
+    annotate_frames: int = typer.Option(
+        0,
+        "--annotate-frames",
+        min=0,
+        metavar="N",
+        help="With --annotate: also save N evenly spaced annotated matchplay frames per video "
+        "as PNGs in '<OUT stem>_frames/'.",
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the run's summary as JSON."),
 ) -> None:
     """Run the six extraction stages over each video and write the episode dataset.
@@ -49,12 +73,22 @@ def extract(
     """
     try:
         config = ExtractConfig(
-            oracle=parse_oracle(oracle), hits_model=str(hits_model) if hits_model else None
+            oracle=parse_oracle(oracle),
+            hits_model=str(hits_model) if hits_model else None,
+            ball_model=str(ball_model) if ball_model else None,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from exc
     if hits_model is not None and not hits_model.is_file():
         raise UserError(f"{hits_model}: no such model file")
+    if ball_model is not None:
+        from courtnav.extract.tracknet import load_ball_model
+
+        load_ball_model(ball_model)  # a bad weights file fails here, not once per video
+    if annotate is not None:
+        check_annotate_path(annotate)  # a bad path fails now, not after the extraction
+    elif annotate_frames:
+        raise UserError("--annotate-frames needs --annotate OUT.mp4")
     writer = DatasetWriter(out, Manifest(config=config.to_dict()))
     canonical_H = writer.base.canonical_H
     console = Console(stderr=True)
@@ -94,6 +128,11 @@ def extract(
                 console.print(f"courtnav: error: {exc}")
             bar.remove_task(task)
     manifest = writer.finalise()
+    annotated = []
+    if annotate is not None:
+        annotated = _write_annotated(
+            out, annotate, videos, annotate_frames, writer, failures, console
+        )
     summary = {
         "dataset": str(out),
         "videos": results,
@@ -105,6 +144,8 @@ def extract(
         "episodes": sum(r["episodes"] for r in results),
         "seconds": round(time.perf_counter() - started, 2),
     }
+    if annotate is not None:
+        summary["annotated"] = annotated
     if as_json:
         typer.echo(json.dumps(summary))
     else:
@@ -117,5 +158,53 @@ def extract(
                 f"{r['ball_lost']}, player lost {r['player_lost']}; {stages}"
             )
         typer.echo(f"dataset {out}: {manifest.counts}")
+        for a in annotated:
+            pngs = f" and {len(a['pngs'])} PNG frames" if a["pngs"] else ""
+            typer.echo(f"annotated {a['video_id']}: {a['path']} ({a['frames']} frames){pngs}")
     if failures:
         raise typer.Exit(1)
+
+
+def _write_annotated(
+    dataset: Path,
+    annotate: Path,
+    videos: list[Path],
+    n_frames: int,
+    writer: DatasetWriter,
+    failures: list[dict],
+    console: Console,
+) -> list[dict]:
+    """The annotated videos of the VIDEOs that are in the dataset now (extracted in this run
+    or before), named after all the VIDEOs given; failures are reported and added."""
+    ids = video_ids(videos)
+    todo = {v: p for p, v in zip(videos, ids, strict=True) if writer.has_video(v)}
+
+    def failed(vid: str, exc: UserError) -> None:
+        failures.append({"video": str(todo[vid]), "error": f"annotate: {exc}"})
+        console.print(f"courtnav: error: {exc}")
+
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    ) as bar:
+        tasks: dict[str, int] = {}
+
+        def tick(vid: str, done: int, total: int) -> None:
+            if vid not in tasks:
+                tasks[vid] = bar.add_task(f"{vid}: annotate", total=total)
+            bar.update(tasks[vid], completed=done, total=total)
+
+        results = annotate_dataset(
+            dataset,
+            annotate,
+            todo,
+            outputs=annotated_paths(annotate, ids),
+            png_frames=n_frames,
+            progress=tick,
+            on_error=failed,
+        )
+    return [r.to_dict() for r in results]
