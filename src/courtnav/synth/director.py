@@ -6,18 +6,23 @@ full-screen graphics, joined by hard cuts and the odd dissolve. The director lay
 match script: the main camera is on air from a few seconds before each serve to a second or
 two after the point ends, and the break between points is filled with cutaways. The main camera
 pans, tilts and zooms about a fixed centre to follow play, with a little shake, so any two of
-its frames differ by a pure image homography (DESIGN.md's canonical-view property).
+its frames differ by a pure image homography (DESIGN.md's canonical-view property). Its centre
+and framing are drawn so that both baselines and the near baseline's width sit where real
+broadcasts have them, and it tilts down (zooming out if need be) to keep a near player who
+drops deep behind the baseline inside the frame, as operators do.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d
+from scipy.optimize import brentq
 
 from courtnav.geometry import Camera, look_at
-from courtnav.geometry.court import HALF_LENGTH
+from courtnav.geometry.court import DOUBLES_HALF_WIDTH, HALF_LENGTH
 
 SCENES = ("matchplay", "crowd", "closeup", "replay", "graphic")
 CUTAWAYS = ("crowd", "closeup", "graphic")
@@ -69,12 +74,20 @@ class DirectorConfig:
     )
     min_gap_s: float = 3.0  # breaks shorter than this stay on the main camera
     # DESIGN.md's measurements of real broadcast cameras: 17-41 m behind the near baseline
-    # (median about 21), 8-13.5 m high; the near doubles baseline spans 54-75 % of the width
-    # and the far baseline sits at 19-30 % of the height.
-    camera_distance: tuple[float, float] = (17.0, 28.0)
-    camera_height: tuple[float, float] = (8.5, 13.0)
+    # (median about 21), 8-13.5 m high, 21-48 degrees wide; the near doubles baseline spans
+    # 54-75 % of the width, the far baseline sits at 19-30 % of the height and the near one at
+    # 71-81 %. Height, span and rows are drawn from these ranges; the distance is solved from
+    # them and must land in `camera_distance`.
+    camera_distance: tuple[float, float] = (17.0, 36.0)
+    camera_height: tuple[float, float] = (8.5, 12.0)
+    hfov_deg: tuple[float, float] = (21.0, 48.0)
     near_baseline_span: tuple[float, float] = (0.58, 0.72)
-    far_baseline_height: tuple[float, float] = (0.20, 0.28)
+    far_baseline_height: tuple[float, float] = (0.21, 0.27)
+    near_baseline_height: tuple[float, float] = (0.72, 0.78)
+    # The near player's feet stay above this row (share of the height, before the lens term,
+    # which moves them a few pixels further out): real main cameras keep them in frame.
+    feet_bottom: float = 0.95
+    fit_sigma_s: float = 0.5  # how smoothly the camera tilts/zooms to keep the player in
     k1: tuple[float, float] = (-0.03, -0.008)  # DESIGN.md: real broadcast lenses
     shake_deg: float = 0.015
 
@@ -85,6 +98,37 @@ class DirectorConfig:
             raise ValueError(f"replay_rate must be in (0, 1], got {self.replay_rate}")
         if set(self.cutaway_s) != set(CUTAWAYS) or set(self.cutaway_weights) != set(CUTAWAYS):
             raise ValueError(f"cutaway_s and cutaway_weights need exactly the keys {CUTAWAYS}")
+        shares = {
+            "near_baseline_span": self.near_baseline_span,
+            "far_baseline_height": self.far_baseline_height,
+            "near_baseline_height": self.near_baseline_height,
+        }
+        ranges = {
+            **shares,
+            "camera_distance": self.camera_distance,
+            "camera_height": self.camera_height,
+            "hfov_deg": self.hfov_deg,
+            "k1": self.k1,
+        }
+        for name, (lo, hi) in ranges.items():
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+                raise ValueError(f"{name} must be a finite (low, high) range, got {(lo, hi)}")
+        for name, (lo, hi) in shares.items():
+            if not 0 < lo <= hi < 1:
+                raise ValueError(f"{name} must lie in (0, 1), got {(lo, hi)}")
+        if not (self.far_baseline_height[1] < 0.5 < self.near_baseline_height[0]):
+            raise ValueError("the far baseline must sit above the image centre, the near below")
+        if not self.near_baseline_height[1] < self.feet_bottom < 1:
+            raise ValueError(
+                f"feet_bottom must lie between the near baseline's rows and 1, "
+                f"got {self.feet_bottom}"
+            )
+        if self.camera_distance[0] <= 0 or self.camera_height[0] <= 0:
+            raise ValueError("camera_distance and camera_height must be positive")
+        if not (0 < self.hfov_deg[0] and self.hfov_deg[1] < 180):
+            raise ValueError(f"hfov_deg must lie in (0, 180), got {self.hfov_deg}")
+        if not self.fit_sigma_s > 0 or not self.shake_deg >= 0:
+            raise ValueError("fit_sigma_s must be > 0 and shake_deg >= 0")
 
 
 @dataclass
@@ -118,7 +162,9 @@ def frame_court(
 
     `span` is the near doubles baseline's share of the image width, `far_v` the far
     baseline's height as a share of the image height. Solved by alternating bisections (each
-    quantity is monotonic in one parameter when the other is fixed).
+    quantity is monotonic in one parameter when the other is fixed). Where the near baseline
+    then lands depends on the camera's height and distance; :func:`place_main_camera` picks a
+    centre that puts it where real broadcasts have it too.
     """
     near = np.array([[-5.485, -HALF_LENGTH, 0.0], [5.485, -HALF_LENGTH, 0.0]])
     far = np.array([[0.0, HALF_LENGTH, 0.0]])
@@ -141,52 +187,226 @@ def frame_court(
     return aim_y, hfov
 
 
-def _follow_target(script, sigma_frames: float, aim_y: float) -> np.ndarray:
-    """(F, 3) smooth look-at points: the main camera follows play laterally and in depth."""
-    ball = np.asarray(script.ball_position, dtype=np.float64)
-    players = np.asarray(script.player_state, dtype=np.float64)[:, :, :2]
-    centre_x = np.nanmean(np.column_stack([ball[:, 0], players[:, 0, 0], players[:, 1, 0]]), axis=1)
-    centre_x = np.nan_to_num(centre_x, nan=0.0)
-    depth = np.where(np.isfinite(ball[:, 1]), ball[:, 1], 0.0)
-    x = gaussian_filter1d(0.35 * centre_x, sigma_frames, mode="nearest")
-    y = gaussian_filter1d(aim_y + 0.08 * depth, sigma_frames, mode="nearest")
-    return np.column_stack([x, y, np.zeros_like(x)])
+def fit_two_rows(
+    phi_top: np.ndarray, phi_bottom: np.ndarray, row_top: np.ndarray, row_bottom: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tilt and focal length that put two ground points at two image rows.
+
+    The points lie in the camera's vertical plane (any point's row depends only on that
+    plane's depression angle for a camera without roll), seen `phi_top` < `phi_bottom` radians
+    below the horizon; `row_top` < 0 < `row_bottom` are the wanted rows relative to the
+    principal point, in pixels. Row r of a point at depression phi is
+    `f * tan(phi - tilt)`, so the ratio of the two rows fixes the tilt (monotonic between
+    the two angles: bisection) and either row then fixes `f`. All arguments broadcast to one
+    shape (N,); returns `(tilt (N,) radians, f (N,) pixels)`.
+    """
+    phi_top, phi_bottom, row_top, row_bottom = np.broadcast_arrays(
+        *(np.asarray(a, dtype=np.float64) for a in (phi_top, phi_bottom, row_top, row_bottom))
+    )
+    if not (np.all(phi_top < phi_bottom) and np.all(row_top < 0) and np.all(row_bottom > 0)):
+        raise ValueError(
+            "fit_two_rows needs phi_top < phi_bottom and row_top < 0 < row_bottom (rows "
+            "relative to the principal point), and got a pair that is not"
+        )
+    ratio = row_bottom / row_top  # < 0
+    lo, hi = phi_top.copy(), phi_bottom.copy()
+    for _ in range(60):
+        tilt = 0.5 * (lo + hi)
+        # tan(phi_bottom - tilt) - ratio * tan(phi_top - tilt) falls as the tilt grows.
+        above = np.tan(phi_bottom - tilt) - ratio * np.tan(phi_top - tilt) > 0
+        lo, hi = np.where(above, tilt, lo), np.where(above, hi, tilt)
+    tilt = 0.5 * (lo + hi)
+    return tilt, row_bottom / np.tan(phi_bottom - tilt)
+
+
+@dataclass(frozen=True)
+class MainFraming:
+    """The main camera's nominal framing: centre (3,), tilt below the horizon (radians) and
+    focal length (pixels) of a camera looking straight down the centre line."""
+
+    centre: np.ndarray
+    tilt: float
+    focal: float
+    width: int
+    height: int
+
+    def __post_init__(self) -> None:
+        centre = np.asarray(self.centre, dtype=np.float64)
+        if centre.shape != (3,) or not np.isfinite(centre).all() or centre[2] <= 0:
+            raise ValueError(f"centre must be 3 finite numbers above the ground, got {centre}")
+        if not 0 < self.tilt < np.pi / 2:
+            raise ValueError(f"tilt must lie in (0, pi/2) radians, got {self.tilt}")
+        if not (np.isfinite(self.focal) and self.focal > 0):
+            raise ValueError(f"focal must be a positive number of pixels, got {self.focal}")
+        object.__setattr__(self, "centre", centre)
+
+    @property
+    def hfov_deg(self) -> float:
+        return float(np.degrees(2 * np.arctan(self.width / (2 * self.focal))))
+
+
+def _depression(centre: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    return np.arctan2(centre[2], depth)
+
+
+def frame_rows(
+    centre: np.ndarray, width: int, height: int, far_v: float, near_v: float
+) -> MainFraming:
+    """The camera at `centre` tilted and zoomed so that, looking down the centre line, the far
+    baseline sits at `far_v` and the near baseline at `near_v` of the image height."""
+    if not 0 < far_v < 0.5 < near_v < 1:
+        raise ValueError(f"need 0 < far_v < 0.5 < near_v < 1, got far_v={far_v}, near_v={near_v}")
+    centre = np.asarray(centre, dtype=np.float64)
+    if centre.shape != (3,) or not np.isfinite(centre).all() or centre[1] >= -HALF_LENGTH:
+        raise ValueError(f"centre must be 3 finite numbers behind the near baseline, got {centre}")
+    cy = (height - 1) / 2.0
+    tilt, f = fit_two_rows(
+        _depression(centre, HALF_LENGTH - centre[1]),
+        _depression(centre, -HALF_LENGTH - centre[1]),
+        far_v * height - cy,
+        near_v * height - cy,
+    )
+    return MainFraming(centre, float(tilt), float(f), width, height)
+
+
+def near_span(framing: MainFraming) -> float:
+    """The near doubles baseline's share of the image width under `framing` (pinhole)."""
+    c, tilt = framing.centre, framing.tilt
+    depth = (-HALF_LENGTH - c[1]) * np.cos(tilt) + c[2] * np.sin(tilt)
+    return float(2 * framing.focal * DOUBLES_HALF_WIDTH / depth / framing.width)
+
+
+def _framing_at(
+    distance: float, x: float, z: float, width: int, height: int, far_v: float, near_v: float
+) -> MainFraming:
+    centre = np.array([x, -HALF_LENGTH - distance, z])
+    return frame_rows(centre, width, height, far_v, near_v)
+
+
+def place_main_camera(
+    width: int, height: int, rng: np.random.Generator, config: DirectorConfig
+) -> MainFraming:
+    """Where the main camera stands and how it frames the court.
+
+    Height, the near baseline's span and both baselines' rows are drawn from the config's
+    ranges (DESIGN.md's measurements); the distance behind the baseline is then solved so that
+    all three hold at once (the near baseline's span grows with the distance once the rows
+    are fixed). Fixing only the span and the far baseline, and drawing height and distance
+    independently, put the near baseline anywhere from 66 % to below the bottom of the frame.
+    Draws whose solved distance or field of view falls outside the real ranges are redrawn.
+    """
+    for _ in range(200):
+        z = _uniform(rng, config.camera_height)
+        span = _uniform(rng, config.near_baseline_span)
+        far_v = _uniform(rng, config.far_baseline_height)
+        near_v = _uniform(rng, config.near_baseline_height)
+        x = rng.uniform(-0.15, 0.15)
+        at = partial(_framing_at, x=x, z=z, width=width, height=height, far_v=far_v, near_v=near_v)
+        lo, hi = config.camera_distance
+        if not near_span(at(lo)) <= span <= near_span(at(hi)):
+            continue
+        distance = brentq(lambda d, at=at, span=span: near_span(at(d)) - span, lo, hi, xtol=1e-6)
+        out = at(distance)
+        if config.hfov_deg[0] <= out.hfov_deg <= config.hfov_deg[1]:
+            return out
+    raise ValueError(f"no main camera fits the config's framing ranges: {config}")
+
+
+def _smooth(x: np.ndarray, sigma_frames: float) -> np.ndarray:
+    return gaussian_filter1d(x, sigma_frames, mode="nearest")
+
+
+def keep_near_player_in(
+    framing: MainFraming,
+    pan: np.ndarray,
+    tilt: np.ndarray,
+    focal: np.ndarray,
+    near_xy: np.ndarray,
+    feet_v: float,
+    far_v: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame tilt and focal length (N,) that keep the near player's feet at or above row
+    `feet_v` (share of the height) of the camera panned by `pan` (N,) radians.
+
+    An operator tilts down to follow a player who drops deep behind the baseline, and zooms
+    out when tilting alone would push the far baseline above row `far_v`. Frames that need
+    nothing keep `tilt` and `focal`. `near_xy` (N, 2) court positions of the near player.
+    """
+    pan, tilt, focal = (np.asarray(a, dtype=np.float64) for a in (pan, tilt, focal))
+    near_xy = np.asarray(near_xy, dtype=np.float64)
+    n = pan.shape[0] if pan.ndim == 1 else -1
+    if tilt.shape != (n,) or focal.shape != (n,) or near_xy.shape != (n, 2):
+        raise ValueError(
+            f"pan, tilt, focal must be (N,) and near_xy (N, 2), got {pan.shape}, {tilt.shape}, "
+            f"{focal.shape}, {near_xy.shape}"
+        )
+    c = framing.centre
+    cy = (framing.height - 1) / 2.0
+    bottom = feet_v * framing.height - cy
+    top = far_v * framing.height - cy
+    ahead = np.column_stack([np.sin(pan), np.cos(pan)])
+    phi_feet = _depression(c, np.einsum("ij,ij->i", near_xy - c[:2], ahead))
+    phi_far = _depression(c, (HALF_LENGTH - c[1]) * np.cos(pan) - c[0] * np.sin(pan))
+    need_tilt = np.fmax(tilt, phi_feet - np.arctan(bottom / focal))
+    new_focal = focal.copy()
+    # Tilting alone would lift the far baseline out of the broadcast's range: zoom out too.
+    squeezed = (need_tilt > tilt) & (focal * np.tan(phi_far - need_tilt) < top)
+    if squeezed.any():
+        t2, f2 = fit_two_rows(phi_far[squeezed], phi_feet[squeezed], top, bottom)
+        need_tilt[squeezed] = t2
+        new_focal[squeezed] = np.minimum(f2, focal[squeezed])
+    return need_tilt, new_focal
 
 
 def main_camera_path(
     script, width: int, height: int, rng: np.random.Generator, config: DirectorConfig
 ) -> list[Camera]:
-    """The main camera at every frame: fixed centre, slow pan/tilt/zoom following play."""
+    """The main camera at every frame: fixed centre, slow pan/tilt/zoom following play.
+
+    It pans after the ball and both players, tilts a little with the ball's depth, drifts in
+    zoom as operators reframe, and tilts down (zooming out if need be) whenever the near
+    player would otherwise drop out of the bottom of the frame.
+    """
     fps = float(script.fps)
     n = len(script.t)
-    centre = np.array(
-        [
-            rng.uniform(-0.15, 0.15),
-            -HALF_LENGTH - _uniform(rng, config.camera_distance),
-            _uniform(rng, config.camera_height),
-        ]
-    )
-    aim_y, hfov0 = frame_court(
-        centre,
-        width,
-        height,
-        span=_uniform(rng, config.near_baseline_span),
-        far_v=_uniform(rng, config.far_baseline_height),
-    )
+    framing = place_main_camera(width, height, rng, config)
+    c = framing.centre
     k1 = _uniform(rng, config.k1)
-    target = _follow_target(script, sigma_frames=1.2 * fps, aim_y=aim_y)
+    sigma = 1.2 * fps
+
+    ball = np.asarray(script.ball_position, dtype=np.float64)
+    near_xy = np.asarray(script.player_state, dtype=np.float64)[:, 0, :2]
+    players_x = np.asarray(script.player_state, dtype=np.float64)[:, :, 0]
+    centre_x = np.nanmean(np.column_stack([ball[:, 0], players_x]), axis=1)
+    aim_x = _smooth(0.35 * np.nan_to_num(centre_x, nan=0.0), sigma)
+    aim_depth = c[2] / np.tan(framing.tilt)  # ground distance to the nominal aim point
+    depth = _smooth(aim_depth + 0.08 * np.where(np.isfinite(ball[:, 1]), ball[:, 1], 0.0), sigma)
+    pan = np.arctan2(aim_x - c[0], depth)
+    tilt = np.arctan2(c[2], np.hypot(aim_x - c[0], depth))
     # Zoom drifts a few percent over tens of seconds, as operators reframe.
     zoom = 1.0 + 0.04 * np.sin(2 * np.pi * script.t / rng.uniform(25, 60) + rng.uniform(0, 6))
+    focal = framing.focal * zoom
+
+    need_tilt, need_focal = keep_near_player_in(
+        framing, pan, tilt, focal, near_xy, config.feet_bottom, config.far_baseline_height[0]
+    )
+    # The correction is widened before smoothing so that the smooth move still covers every
+    # frame that needed it: the camera starts tilting down before the player gets there.
+    reach = int(round(2.5 * config.fit_sigma_s * fps)) * 2 + 1
+    extra_tilt = maximum_filter1d(need_tilt - tilt, reach, mode="nearest")
+    zoom_out = minimum_filter1d(need_focal / focal, reach, mode="nearest")
+    tilt = tilt + _smooth(extra_tilt, config.fit_sigma_s * fps)
+    focal = focal * _smooth(zoom_out, config.fit_sigma_s * fps)
+
     # Shake: small, band-limited pointing noise (a few hundredths of a degree).
     shake = gaussian_filter1d(rng.normal(0, 1, (n, 2)), sigma=2.0, axis=0)
-    shake *= config.shake_deg / max(shake.std(), 1e-9)
-    dist = np.linalg.norm(target - centre, axis=1)
-    offsets = np.radians(shake) * dist[:, None]
-    cameras = []
-    for i in range(n):
-        aim = target[i] + np.array([offsets[i, 0], 0.0, offsets[i, 1]])
-        cameras.append(look_at(centre, aim, hfov0 / zoom[i], width, height, k1=k1))
-    return cameras
+    shake *= np.radians(config.shake_deg) / max(shake.std(), 1e-9)
+    pan, tilt = pan + shake[:, 0], tilt + shake[:, 1]
+    forward = np.column_stack(
+        [np.cos(tilt) * np.sin(pan), np.cos(tilt) * np.cos(pan), -np.sin(tilt)]
+    )
+    hfov = np.degrees(2 * np.arctan(width / (2 * focal)))
+    return [look_at(c, c + forward[i], hfov[i], width, height, k1=k1) for i in range(n)]
 
 
 def replay_cameras(width: int, height: int, rng: np.random.Generator) -> list[Camera]:
