@@ -248,6 +248,33 @@ def test_motion_blobs_find_the_near_edge(camera):
     assert motion_blobs(fg, cut, view, None, grid, map_u, map_v, config, 3.0)[0] == []
 
 
+@pytest.mark.parametrize(
+    "height_share, starts",
+    [
+        (0.3, False),  # a score graphic sliding in the view under a small pan
+        (0.45, False),  # the racket arm of a still player whom the model has learnt in
+        (0.55, True),
+        (0.75, True),  # a seated wheelchair player (0.72-0.8 on the renders)
+        (1.0, True),  # a standing player
+    ],
+)
+def test_only_a_body_tall_silhouette_starts_a_track(camera, height_share, starts):
+    from courtnav.extract.player import Detection, _projection
+
+    edge = np.array([-4.6, -17.5])
+    _, J = _projection(camera.H, edge)
+    u, v = apply_homography(camera.H, edge)
+    tall = height_share * 1.8 * abs(J[0, 0])
+    box = np.array([u - 40.0, v - tall, u + 40.0, v])
+    det = Detection(edge, box, 2.0, 4.0, "motion", 1)
+    tracker = PlayerTracker(PlayerConfig())
+    got = tracker._from_detections(0.0, camera.H, [det], [det], None)
+    assert (got is det) is starts
+    # A person detector's box is a person whatever its height.
+    boxed = Detection(edge, box, 1.0, 6.0, "hog")
+    assert tracker._from_detections(0.0, camera.H, [boxed], [], None) is boxed
+
+
 def test_motion_blobs_drop_streaks_and_ghosts(camera):
     config = PlayerConfig()
     grid = CourtPlaneGrid(config.margin, config.cell)

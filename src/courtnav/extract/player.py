@@ -32,7 +32,13 @@ that makes background subtraction work under a panning camera:
    cheap): ``"motion"`` (the plausible silhouettes anywhere in the near half), ``"hog"``
    (OpenCV's default people detector around the prediction, over the near half while
    searching) or ``"yolo"`` (ultralytics with the user's weights file; an optional extra). A
-   detection starts a track, or replaces one that has gone without a measurement.
+   detection starts a track, or replaces one that has gone without a measurement; a
+   silhouette only if its image box is half a standing player's height or more. A still
+   player in the first view (or the one after a reset) is learnt into the background and is
+   invisible until he moves; meanwhile the score graphic (sliding under a small pan before
+   the overlay test has seen a pan) and his racket arm were taken as the player. Measured on
+   the 1-minute director-framed renders (bench/bench_player.py): indoor_grey p90 4.77 ->
+   0.50 m; the first seconds of each render stay untracked.
 5. **EKF** (:class:`FootEKF`): state court position and velocity of the foot point under a
    constant-velocity model with white acceleration noise; the measurement is the foot point in
    the undistorted image, ``h(x) = pi(H (x, y, 1))``, linearised with the Jacobian of the
@@ -195,7 +201,10 @@ class PlayerConfig:
     ``min_length_m`` along the court, ``min_width_m`` across it (the median row),
     ``core_half_width_m`` either side of the body's image
     column where the near edge is looked for, ``min_edge_cells`` cells a row needs to count,
-    ``ghost_ratio`` (see ``_is_ghost``).
+    ``ghost_ratio`` (see ``_is_ghost``). A silhouette starts a track only if its image box is
+    ``min_start_height`` of a standing player's height (1.8 m) at its near edge or taller: a
+    score graphic that slides a little in the view, or the racket arm of a player whom the
+    model has learnt in, is flatter than any seated player (0.6-0.8 of it on the renders).
 
     Detector: ``detector`` (``DETECTORS``), ``detect_every`` frames, ``yolo_weights`` (a
     path, for ``"yolo"``), ``hog_threshold`` (SVM margin), ``hog_bottom`` fraction of a HOG
@@ -229,6 +238,7 @@ class PlayerConfig:
     core_half_width_m: float = 0.5
     ghost_ratio: float = 0.8
     min_edge_cells: int = 2
+    min_start_height: float = 0.5
     detector: DetectorName = "motion"
     detect_every: int = 10
     yolo_weights: str | None = None
@@ -278,6 +288,7 @@ class PlayerConfig:
             "ghost_ratio",
             "max_hold_s",
             "replace_after_s",
+            "min_start_height",
         )
         for name in positive:
             value = getattr(self, name)
@@ -1300,6 +1311,9 @@ class PlayerTracker:
                 ]
                 return gated[0] if gated else None
             return current
+        dets = [d for d in dets if self._plausible_start(H, d)]
+        if not dets:
+            return current
         best = dets[0]
         if best.source != "motion":
             # A box with a moving silhouette under it is the player rather than a line judge
@@ -1312,6 +1326,24 @@ class PlayerTracker:
         if self._ekf is not None:
             self._drop_track()
         return best
+
+    def _plausible_start(self, H: FloatArray, det: Detection) -> bool:
+        """Whether a silhouette is tall enough on the screen to start a track on.
+
+        A player whom the background model has learnt in shows only his moving racket arm,
+        and a screen graphic slides about the view under a small pan: both make candidates
+        whose near edge is nowhere near the ground contact of a body. A body's image box is
+        ``min_start_height`` of a standing player's height there or more. Boxes of a person
+        detector are taken as they are.
+        """
+        if det.source != "motion":
+            return True
+        try:
+            _, J = _projection(H, det.edge_xy)
+        except ValueError:
+            return False
+        standing_px = 1.8 * abs(J[0, 0])
+        return bool(det.box[3] - det.box[1] >= self.config.min_start_height * standing_px)
 
     def _start_track(self, frame_index: int, t: float, H: FloatArray, det: Detection) -> None:
         c = self.config
