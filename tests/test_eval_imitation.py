@@ -11,7 +11,16 @@ from typer.testing import CliRunner
 
 from courtnav.cli.main import app
 from courtnav.data import update_review
-from courtnav.eval.imitation import TABLE_I, Row, run_table, summarise, to_markdown
+from courtnav.eval.imitation import (
+    TABLE_I,
+    Row,
+    flattening_step,
+    history_frame,
+    run_table,
+    runs_frame,
+    summarise,
+    to_markdown,
+)
 from courtnav.policy.train import TrainConfig
 from test_cli_train import N_EPISODES, episode
 from test_data_windows import build_dataset
@@ -45,6 +54,13 @@ def test_table_rows_cover_both_modes_and_seeds(dataset):
     assert len(summary) == len(ROWS) * 2 and (summary["seeds"] == 2).all()
     table = to_markdown(summary)
     assert "FCR Post 2D I_space" in table and "±" in table
+    # Every run keeps its training log: one runs row each, one history row per evaluation.
+    runs = runs_frame(results)
+    assert len(runs) == len(results) and (runs["steps"] == 30).all()
+    assert (runs["flat_step"] <= 30).all() and (runs["best_step"] <= 30).all()
+    history = history_frame(results)
+    assert len(history) == sum(len(r.log.history) for r in results)
+    assert history["val_loss"].notna().all()
 
 
 def test_table_i_has_the_papers_rows():
@@ -86,3 +102,28 @@ def test_cli_unknown_rows(dataset, tmp_path):
         app, ["benchmark", "imitation", str(dataset), "--out", str(tmp_path / "x"), "--rows", "gpt"]
     )
     assert res.exit_code != 0
+
+
+def _curve(values):
+    return [{"step": 10 * (i + 1), "val_loss": v} for i, v in enumerate(values)]
+
+
+@pytest.mark.parametrize(
+    ("values", "fraction", "expected"),
+    [
+        ([1.0, 0.5, 0.2, 0.11, 0.1, 0.1], 0.95, 40),  # 0.11 <= 1 - 0.95 * 0.9 = 0.145
+        ([1.0, 0.5, 0.2, 0.11, 0.1, 0.1], 1.0, 50),  # the best itself
+        ([1.0, 0.5, 0.2, 0.11, 0.1, 0.1], 0.5, 20),
+        ([0.3, 0.4, 0.5], 0.95, 10),  # never drops: flat from the start
+        ([1.0, 0.2, 0.9, 0.1], 0.8, 20),  # a later spike does not move it
+    ],
+)
+def test_flattening_step(values, fraction, expected):
+    assert flattening_step(_curve(values), fraction) == expected
+
+
+def test_flattening_step_without_validation_and_bad_fraction():
+    assert flattening_step([{"step": 5, "val_loss": None}]) is None
+    assert flattening_step([]) is None
+    with pytest.raises(ValueError, match="fraction"):
+        flattening_step(_curve([1.0]), 0.0)

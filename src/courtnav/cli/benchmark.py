@@ -15,7 +15,9 @@ app = typer.Typer(help="Reproduce the paper's tables on a dataset.", no_args_is_
 @app.command("imitation")
 def imitation(
     dataset: Path = typer.Argument(..., help="Dataset directory (from courtnav extract)."),
-    out: Path = typer.Option(..., "--out", help="Directory for table.md, table.csv, paths.png."),
+    out: Path = typer.Option(
+        ..., "--out", help="Directory for table.md, table.csv, runs.csv, history.csv, paths.png."
+    ),
     seeds: int = typer.Option(3, min=1, help="Seeds per row (split, weights, noise)."),
     steps: int = typer.Option(1500, min=1, help="Optimiser steps per training run."),
     rows: str = typer.Option("", help="Only these policy kinds, comma-separated (default all)."),
@@ -25,7 +27,15 @@ def imitation(
     """Train and test every Table I row on the semi-automatic and automatic datasets."""
     import torch
 
-    from courtnav.eval.imitation import TABLE_I, plot_paths, run_table, summarise, to_markdown
+    from courtnav.eval.imitation import (
+        TABLE_I,
+        history_frame,
+        plot_paths,
+        run_table,
+        runs_frame,
+        summarise,
+        to_markdown,
+    )
     from courtnav.policy.train import TrainConfig
 
     torch.set_num_threads(threads)
@@ -39,18 +49,33 @@ def imitation(
         raise UserError(f"{out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda msg: None) if as_json else (lambda msg: typer.echo(msg, err=True))
+
+    def write(results: list) -> None:
+        summary = summarise(results)
+        files = (
+            ("table.md", to_markdown(summary)),
+            ("table.csv", summary.to_csv(index=False)),
+            ("runs.csv", runs_frame(results).to_csv(index=False)),
+            ("history.csv", history_frame(results).to_csv(index=False)),
+        )
+        for name, text in files:
+            tmp = out / (name + ".tmp")
+            tmp.write_text(text)
+            tmp.replace(out / name)
+
     try:
         results = run_table(
-            dataset, list(range(seeds)), TrainConfig(steps=steps), chosen, progress=say
+            dataset,
+            list(range(seeds)),
+            TrainConfig(steps=steps),
+            chosen,
+            progress=say,
+            on_result=write,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from exc
     summary = summarise(results)
     table = to_markdown(summary)
-    for name, text in (("table.md", table), ("table.csv", summary.to_csv(index=False))):
-        tmp = out / (name + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(out / name)
     plot_paths(results, out / "paths.png")
     if as_json:
         typer.echo(json.dumps({"rows": summary.to_dict(orient="records"), "out": str(out)}))

@@ -22,7 +22,7 @@ from courtnav.data import WindowConfig, WindowSet, load_dataset, make_windows, s
 from courtnav.eval.metrics import to_court, trajectory_metrics
 from courtnav.geometry.court import COURT_LINES
 from courtnav.policy import make_policy
-from courtnav.policy.train import TrainConfig
+from courtnav.policy.train import TrainConfig, TrainLog
 
 METRICS = ("rmse", "dtw", "icp", "jerk")
 MODES = ("semi", "automatic")
@@ -66,7 +66,25 @@ class RunResult:
     plans_m: np.ndarray  # (N, 18, 2) court metres
     truth_m: np.ndarray  # (N, 18, 2)
     chair_m: np.ndarray  # (N, 2)
-    seconds: float
+    seconds: float  # wall time of fit + plan
+    log: TrainLog | None = None
+
+
+def flattening_step(history: Sequence[dict], fraction: float = 0.95) -> int | None:
+    """The first evaluated step by which the validation loss has made ``fraction`` of its
+    whole drop (from the first evaluation to the best one): where the curve flattens.
+
+    ``history`` is :attr:`TrainLog.history`; None when it has no validation losses. A curve
+    that never drops flattens at its first evaluation.
+    """
+    if not (0.0 < fraction <= 1.0):
+        raise ValueError(f"fraction must be in (0, 1], got {fraction!r}")
+    points = [(h["step"], h["val_loss"]) for h in history if h.get("val_loss") is not None]
+    if not points:
+        return None
+    first, best = points[0][1], min(v for _, v in points)
+    level = first - fraction * (first - best)
+    return next(step for step, v in points if v <= level + 1e-12)
 
 
 def _split(windows: WindowSet, seed: int, rejected: set[str]):
@@ -104,8 +122,11 @@ def run_table(
     rows: Sequence[Row] = TABLE_I,
     modes: Sequence[str] = MODES,
     progress: Callable[[str], None] | None = None,
+    on_result: Callable[[list[RunResult]], None] | None = None,
 ) -> list[RunResult]:
-    """Train and test every row on every mode and seed."""
+    """Train and test every row on every mode and seed. ``on_result(results so far)`` runs
+    after each training run (the CLI rewrites its tables then, so a long benchmark that is
+    stopped keeps the runs it finished)."""
     import time
 
     auto = load_dataset(dataset, mode="automatic")
@@ -130,7 +151,7 @@ def run_table(
                 policy = make_policy(
                     row.kind, WindowConfig(row.condition, row.action), seed=seed, train=train
                 )
-                policy.fit(tr, va)
+                log = policy.fit(tr, va)
                 plans = policy.plan(test_w.ball, test_w.chair)
                 H = test_w.canonical_H if row.action == "image" else None
                 metrics = trajectory_metrics(
@@ -147,8 +168,17 @@ def run_table(
                         to_court(test_w.target, H),
                         chair_m,
                         time.perf_counter() - start,
+                        log,
                     )
                 )
+                if progress is not None:
+                    done = results[-1]
+                    progress(
+                        f"  {done.seconds:.0f} s, best val loss {log.best_val_loss} at step "
+                        f"{log.best_step}, RMSE {done.metrics['rmse']:.3f} m"
+                    )
+                if on_result is not None:
+                    on_result(list(results))
     return results
 
 
@@ -172,6 +202,42 @@ def summarise(results: Sequence[RunResult]) -> pd.DataFrame:
     )
     agg["order"] = agg["method"].map(order)
     return agg.sort_values(["mode", "order"], ascending=[False, True]).drop(columns="order")
+
+
+def runs_frame(results: Sequence[RunResult]) -> pd.DataFrame:
+    """One row per training run: metrics, wall seconds, steps, best and final validation loss
+    and the step where the validation curve flattens (:func:`flattening_step`)."""
+    records = []
+    for r in results:
+        log = r.log
+        records.append(
+            {
+                "mode": r.mode,
+                "method": r.row.name,
+                "seed": r.seed,
+                **r.metrics,
+                "train_s": r.seconds,
+                "steps": log.steps if log else None,
+                "best_step": log.best_step if log else None,
+                "best_val_loss": log.best_val_loss if log else None,
+                "final_val_loss": log.final_val_loss if log else None,
+                "flat_step": flattening_step(log.history) if log else None,
+            }
+        )
+    return pd.DataFrame(records)
+
+
+def history_frame(results: Sequence[RunResult]) -> pd.DataFrame:
+    """Every evaluation of every run: mode, method, seed, step, train_loss, val_loss."""
+    records = [
+        {"mode": r.mode, "method": r.row.name, "seed": r.seed, **h}
+        for r in results
+        if r.log is not None
+        for h in r.log.history
+    ]
+    return pd.DataFrame(
+        records, columns=["mode", "method", "seed", "step", "epoch", "train_loss", "val_loss"]
+    )
 
 
 def to_markdown(summary: pd.DataFrame) -> str:
