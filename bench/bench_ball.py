@@ -122,10 +122,12 @@ def bench_classic(frames: list[np.ndarray]) -> tuple[float, float]:
     for f in frames:
         results.append(det.detect(f))
     detect_ms = (_CLOCK() - t0) * 1e3 / len(frames)
-    cands = [r.cands for r in results if r.status != "duplicate"]
-    breaks = np.zeros(len(cands), bool)
+    distinct = [r for r in results if r.status != "duplicate"]
+    cands = [r.cands for r in distinct]
+    breaks = np.array([r.status == "cut" for r in distinct])
+    camera = np.array([r.camera for r in distinct]).reshape(-1, 2)
     t0 = _CLOCK()
-    link_tracks(cands, breaks, frames[0].shape[1])
+    link_tracks(cands, breaks, frames[0].shape[1], camera=camera)
     return detect_ms, (_CLOCK() - t0) * 1e3 / len(frames)
 
 

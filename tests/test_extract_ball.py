@@ -190,6 +190,9 @@ def test_evaluate_rejects_bad_input(kwargs, match):
         (TrackConfig, {"max_gap": -1}),
         (TrackConfig, {"min_detections": 2}),
         (TrackConfig, {"gate_px": 0.0}),
+        (TrackConfig, {"min_attached": 2}),
+        (TrackConfig, {"min_brief_score": -1.0}),
+        (DetectorConfig, {"duplicate_fraction": 1.5}),
         (TrackNetConfig, {"widths": (8, 8, 8)}),
         (TrackNetConfig, {"out_channels": 3}),
         (TrackNetConfig, {"height": 100}),
@@ -284,6 +287,40 @@ def test_scene_cut_resets_the_detector():
     assert det.detect(frames[11]).status == "warmup"
 
 
+def test_a_cheaply_coded_repeat_counts_as_a_duplicate():
+    """A repeat that the encoder coded with a little weak residue is a duplicate (for this
+    video, where every distinct frame changes over a thousand pixels); a frame where only the
+    ball moved is not, however few pixels change."""
+    frames, _ = toy_video(24)
+    rng = np.random.default_rng(9)
+    det = ClassicDetector()
+    for bgr in frames[:20]:
+        det.detect(bgr)
+    residue = frames[19].astype(np.int16)
+    residue[rng.integers(0, 360, 80), rng.integers(0, 640, 80)] += 20
+    repeat = det.detect(residue.clip(0, 255).astype(np.uint8))
+    assert repeat.status == "duplicate"
+    moved = frames[19].copy()
+    cv2.circle(moved, (500, 80), 3, BALL_BGR, -1)
+    assert det.detect(moved).status == "ok"
+
+
+def test_frame_candidates_validate_the_camera():
+    assert FrameCandidates(np.zeros((0, len(CAND_COLUMNS)))).camera.tolist() == [0.0, 0.0]
+    with pytest.raises(ValueError, match="camera"):
+        FrameCandidates(np.zeros((0, len(CAND_COLUMNS))), camera=(np.nan, 0.0))
+
+
+def test_classic_detector_reports_the_camera_drift():
+    frames, _ = toy_video(20, drift=(1.3, -0.6))
+    det = ClassicDetector()
+    camera = np.array([det.detect(f).camera for f in frames])
+    # The canvas moves by -drift px per frame in the picture; the sub-pixel estimates from
+    # half-size phase correlation run about 7 % short over 19 frames here, enough to tell a
+    # ball from the scene (TrackConfig.min_speed_px).
+    np.testing.assert_allclose(camera[-1] - camera[0], [-1.3 * 19, 0.6 * 19], rtol=0.12)
+
+
 def test_detector_rejects_bad_frames():
     det = ClassicDetector()
     with pytest.raises(ValueError, match="bgr"):
@@ -361,6 +398,37 @@ def test_link_tracks_does_not_cross_a_break():
     res = link_tracks(_cands(holed, rng), breaks, 1280)
     assert not res.visible[19:21].any()  # not filled across the cut
     assert res.visible[:19].all() and res.visible[21:].all()
+
+
+def test_link_tracks_ignores_an_edge_the_camera_carries():
+    """A blob that moves exactly with the camera (a net post's edge as the camera pans) is
+    tracked as motion by a still-camera model, and dropped once the camera is known."""
+    rng = np.random.default_rng(7)
+    n = 30
+    camera = np.column_stack([4.0 * np.arange(n), -0.5 * np.arange(n)])
+    post = np.array([600.0, 300.0]) + camera
+    cands = _cands(post, rng, clutter=0)
+    assert link_tracks(cands, np.zeros(n, bool), 1280).visible.all()
+    assert not link_tracks(cands, np.zeros(n, bool), 1280, camera=camera).visible.any()
+    # The ball in flight is measured against the scene too, and kept.
+    ball = 2 * ball_path(n) + camera
+    assert link_tracks(_cands(ball, rng), np.zeros(n, bool), 1280, camera=camera).visible.all()
+
+
+def test_link_tracks_keeps_a_short_flight_after_a_hit():
+    """Four frames of the ball after a hit (then hidden) are kept because they start where
+    the incoming flight ends; the same four frames alone, away from any flight, are not."""
+    rng = np.random.default_rng(8)
+    f = np.arange(30.0)
+    path = np.full((46, 2), np.nan)
+    path[:30] = np.column_stack([300 + 10 * f, 400 - 6 * f])
+    after = np.arange(1.0, 5.0)[:, None]
+    path[30:34] = path[29] + after * (-12.0, -3.0)
+    path[40:44] = (900.0, 200.0) + after * (-12.0, -3.0)
+    res = link_tracks(_cands(path, rng), np.zeros(46, bool), 1280)
+    assert (res.source[30:34] == 1).all()
+    assert np.hypot(*(res.uv[30:34] - path[30:34]).T).max() < 1e-6
+    assert not res.visible[40:44].any()
 
 
 def test_link_tracks_rejects_bad_input():
@@ -563,8 +631,11 @@ def test_classic_tracker_on_a_held_out_synthetic_match(tmp_path):
     scores = _evaluate_match(match, BallTracker())
     print(scores)
     assert scores["n_truth"] > 200
-    # Measured on four held-out matches: precision 0.93-0.99, recall 0.93-0.96 (report).
-    assert scores["precision"] >= 0.9 and scores["recall"] >= 0.9
+    # Measured here: precision 0.98, recall 0.99. On nine pre-rendered 1.5-minute matches of
+    # five styles (held-out indoor_grey seeds 901, 903 among them): precision 0.94-0.99,
+    # recall 0.95-0.97; the lowest precision (olympic_blue 902) is mostly the ball seen
+    # through the net mesh, which the renderer's truth counts as hidden.
+    assert scores["precision"] >= 0.93 and scores["recall"] >= 0.93
 
 
 @pytest.mark.slow
@@ -612,7 +683,8 @@ def test_single_frame_detector_on_real_broadcast_frames(real):
         total += 1
         found += bool(len(c)) and np.hypot(c[:, 0] - ball[0], c[:, 1] - ball[1]).min() <= 5
     assert total > 100
-    assert found / total >= 0.6
+    # Measured: 0.75 on these 132 frames (0.72 on all 526; the best candidate alone: 0.08).
+    assert found / total >= 0.7
 
 
 @pytest.mark.real
@@ -638,5 +710,7 @@ def test_classic_tracker_on_real_badminton_rallies(real):
         r = evaluate_ball(np.nan_to_num(uv), vis, np.nan_to_num(tuv), tv, tol_px=5.0)
         tp, n_pred, n_truth = tp + r["tp"], n_pred + r["n_pred"], n_truth + r["n_truth"]
     assert n_truth > 1000
-    # Measured (first 8 clips): precision 0.84, recall 0.52; all 33: 0.78, 0.48.
-    assert tp / n_pred >= 0.7 and tp / n_truth >= 0.45
+    # Measured (first 8 clips): precision 0.84, recall 0.56; all 33: 0.79, 0.54. Of the
+    # labelled frames, 16 % repeat the frame before and 63 % have a candidate within 5 px:
+    # the detector, not the linking, bounds the recall here.
+    assert tp / n_pred >= 0.78 and tp / n_truth >= 0.52

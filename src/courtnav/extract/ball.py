@@ -27,7 +27,10 @@ which grow frame by frame along a local quadratic fit (ballistic in image space 
 frames), each next candidate taken inside a gate that widens with speed, through up to
 ``max_gap`` missed frames. A ball's flight between hits and bounces is such a tracklet; a
 tracklet is kept only when its candidates score well on average, it moves at a ball's speed
-and it follows its fit closely (heads, wheels and crowd flicker fail one of these). At most
+*against the scene* (the detector's camera estimate taken off, so a net post's edge that a
+pan carries across the frame is no ball) and it follows its fit closely (heads, wheels and
+crowd flicker fail one of these); short or middling ones only where they meet a kept one
+(the few frames of a ball between a hit and the player or net that hides it). At most
 one tracklet holds each frame: the assignment of largest total score is found exactly by a
 Viterbi pass over the tracklets alive at each frame, so one that grew a few frames past a
 bounce is trimmed rather than blocking the next. Points that sit off their tracklet's local fit
@@ -164,7 +167,11 @@ class DetectorConfig:
     1280 wide: a motion-blurred ball is a streak); ``max_candidates`` per frame, best first;
     a frame repeats the previous one when no more than ``duplicate_pixels`` (per 640x360)
     changed by more than ``duplicate_level`` grey levels (a repeat differs only by
-    compression noise; the smallest real motion, a ball, changes more pixels than that);
+    compression noise; the smallest real motion, a ball, changes more pixels than that), or
+    no more than ``duplicate_fraction`` of the median count over the last distinct frames with
+    no more than ``duplicate_pixels`` changed by three times as much (an encoder that codes a
+    repeat as a cheap predicted frame leaves a hundred weakly changed pixels where the frames
+    around it change over a thousand: measured on the real badminton clips);
     ``cut_level`` mean grey change above which a frame starts a new shot; ``ball_hue_deg``,
     ``min_saturation``, ``min_value`` the colour that earns the colour bonus (HSV, hue in
     degrees, saturation and value in 0..1) and ``colour_weight`` its size (0 turns it off).
@@ -179,6 +186,7 @@ class DetectorConfig:
     max_candidates: int = 24
     duplicate_level: float = 12.0
     duplicate_pixels: float = 8.0
+    duplicate_fraction: float = 0.1
     cut_level: float = 25.0
     ball_hue_deg: tuple[float, float] = (45.0, 95.0)
     colour_weight: float = 1.0
@@ -215,7 +223,7 @@ class DetectorConfig:
             raise ValueError(
                 f"DetectorConfig.colour_weight must be in [0, 1], got {self.colour_weight!r}"
             )
-        for name in ("min_saturation", "min_value"):
+        for name in ("min_saturation", "min_value", "duplicate_fraction"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0 <= value < 1):
                 raise ValueError(f"DetectorConfig.{name} must be in [0, 1), got {value!r}")
@@ -238,7 +246,17 @@ class TrackConfig:
     ``min_mean_score`` (the mean of its candidates' scores: a moving player's hand or wheel
     makes long tracklets of weak, cluttered blobs), ``min_speed_px`` (mean px per frame: heads
     and wheels crawl, a ball in play flies) and ``max_roughness_px`` (median distance of its
-    points from the local fit: a ball follows its path to a few tenths of a pixel).
+    points from the local fit: a ball follows its path to a few tenths of a pixel). Speed and
+    path are measured against the scene (the camera's movement taken off). A tracklet too
+    short for ``min_detections`` or ``min_path_px`` but with at least ``min_attached`` points
+    is kept when it starts or ends within ``attach_gap`` frames of a kept one's end and
+    either path, carried over the gap, lands within the growth gate of the other's end point:
+    the ball just after a hit or a bounce, seen for a few frames before a player or the net
+    hides it, or just before one. A rejected tracklet is judged again cut at the first point,
+    going out from its seed, that leaves its fit (the junk that growth takes past a hit). A
+    tracklet of fewer than ``sure_detections`` points stands alone only with a mean score of
+    at least ``min_brief_score`` (a few middling blobs of crowd flicker line up by chance; a
+    ball's flight is long or clear), else it too must be attached.
     Selection: a tracklet weighs the sum of its candidates' scores less ``track_cost``; one
     frame holds one tracklet at most, and moving straight from one to another costs
     ``switch_cost``. Two chosen tracklets up to ``bridge_gap`` frames apart are joined along
@@ -263,6 +281,10 @@ class TrackConfig:
     track_cost: float = 2.0
     switch_cost: float = 1.0
     bridge_gap: int = 10
+    min_attached: int = 4
+    sure_detections: int = 8
+    min_brief_score: float = 1.8
+    attach_gap: int = 2
     outlier_px: float = 2.0
     outlier_frac: float = 0.1
 
@@ -286,6 +308,7 @@ class TrackConfig:
             "switch_cost",
             "min_seed_score",
             "min_mean_score",
+            "min_brief_score",
         ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
@@ -296,6 +319,9 @@ class TrackConfig:
         _check_int(own, "max_gap", self.max_gap, 0)
         _check_int(own, "bridge_gap", self.bridge_gap, 0)
         _check_int(own, "min_detections", self.min_detections, 3)
+        _check_int(own, "min_attached", self.min_attached, 3)
+        _check_int(own, "attach_gap", self.attach_gap, 1)
+        _check_int(own, "sure_detections", self.sure_detections, 3)
 
 
 @dataclass(frozen=True)
@@ -317,18 +343,26 @@ class BallConfig:
 
 @dataclass(frozen=True)
 class FrameCandidates:
-    """One frame's candidates ``(K, 6)`` (CAND_COLUMNS, best first) and its ``status``:
+    """One frame's candidates ``(K, 9)`` (CAND_COLUMNS, best first) and its ``status``:
     "ok", "warmup" (too few earlier frames to compare), "duplicate" (repeats the previous
-    frame) or "cut" (a new shot starts here)."""
+    frame) or "cut" (a new shot starts here). ``camera`` (2,) is how far the camera has moved
+    the picture since the shot began (full-res px, x right, y down; zeros where the detector
+    does not estimate it): a scene point at ``p`` in the shot's first frame is at
+    ``p + camera`` in this one."""
 
     cands: FloatArray
     status: str = "ok"
+    camera: FloatArray = field(default_factory=lambda: np.zeros(2))
 
     def __post_init__(self) -> None:
         c = np.asarray(self.cands, dtype=np.float64).reshape(-1, N_CAND)
         if self.status not in STATUSES:
             raise ValueError(f"FrameCandidates.status must be one of {STATUSES}")
+        cam = np.asarray(self.camera, dtype=np.float64)
+        if cam.shape != (2,) or not np.isfinite(cam).all():
+            raise ValueError(f"FrameCandidates.camera must be 2 finite numbers, got {self.camera}")
         object.__setattr__(self, "cands", c)
+        object.__setattr__(self, "camera", cam)
 
 
 class Detector(Protocol):
@@ -414,6 +448,8 @@ class ClassicDetector:
         )
         self._offset = np.zeros(2)
         self._size: tuple[int, int] | None = None
+        # Changed-pixel counts of the latest distinct frames, the scale a repeat is judged by.
+        self._changed: deque[int] = deque(maxlen=25)
 
     def _small(self, bgr: NDArray[np.uint8]) -> NDArray[np.uint8]:
         h, w = bgr.shape[:2]
@@ -439,23 +475,35 @@ class ClassicDetector:
             changed = cv2.countNonZero(
                 cv2.threshold(diff, cfg.duplicate_level, 255, cv2.THRESH_BINARY)[1]
             )
-            if changed <= cfg.duplicate_pixels * small.size / (640 * 360):
-                return FrameCandidates(np.zeros((0, N_CAND)), "duplicate")
+            # A cheaply coded repeat: few changed pixels for this video, and hardly any
+            # changed strongly (a ball that moved alone still changes its blob strongly).
+            typical = float(np.median(self._changed)) if len(self._changed) >= 5 else 0.0
+            few = cfg.duplicate_pixels * small.size / (640 * 360)
+            strong = cv2.countNonZero(
+                cv2.threshold(diff, 3 * cfg.duplicate_level, 255, cv2.THRESH_BINARY)[1]
+            )
+            if changed <= few or (changed <= cfg.duplicate_fraction * typical and strong <= few):
+                return FrameCandidates(np.zeros((0, N_CAND)), "duplicate", self._camera(bgr))
             if cv2.mean(diff)[0] > cfg.cut_level:
                 self.reset()
                 self._size = bgr.shape[:2]
                 self._push(small, bgr)
-                return FrameCandidates(np.zeros((0, N_CAND)), "cut")
+                return FrameCandidates(np.zeros((0, N_CAND)), "cut", self._camera(bgr))
+            self._changed.append(changed)
             self._offset = self._offset + _camera_shift(last, small)
         if len(self._hist) < cfg.max_gap:
             self._push(small, bgr)
-            return FrameCandidates(np.zeros((0, N_CAND)), "warmup")
+            return FrameCandidates(np.zeros((0, N_CAND)), "warmup", self._camera(bgr))
         change = self._change(small)
         # The colour test compares with the frame two back, where the ball was elsewhere.
         background = self._hist[-min(2, len(self._hist))][4]
         self._push(small, bgr)
         cands = self._candidates(change, bgr, background)
-        return FrameCandidates(cands, "ok")
+        return FrameCandidates(cands, "ok", self._camera(bgr))
+
+    def _camera(self, bgr: NDArray[np.uint8]) -> FloatArray:
+        """The camera's movement since the shot began, in full-res px."""
+        return self._offset * (bgr.shape[1] / min(self.config.work_width, bgr.shape[1]))
 
     def _change(self, small: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """Per-pixel change now (uint8), ghosts of earlier ball positions removed."""
@@ -776,17 +824,27 @@ def link_tracks(
     breaks: NDArray[np.bool_],
     width: int,
     config: TrackConfig | None = None,
+    camera: FloatArray | None = None,
 ) -> LinkResult:
     """Pick the ball among per-frame candidates over a whole video.
 
     ``cands`` F arrays (K_f, >= 3) of candidates (u, v, score, ...) in consecutive (distinct)
     frames; ``breaks`` (F,) True where a new shot starts (no tracklet spans it); ``width`` of
-    the frame in px (pixel settings scale with it). See the module docstring.
+    the frame in px (pixel settings scale with it); ``camera`` (F, 2) the camera's movement
+    since each frame's shot began (FrameCandidates.camera; None: a still camera). A tracklet's
+    speed and path are measured against the scene (its points less the camera's movement), so
+    an edge that the camera carries across the frame (a net post, a sponsor's board) is not a
+    ball in flight however smoothly it moves. See the module docstring.
     """
     cfg = config or TrackConfig()
     F = len(cands)
     breaks = _flags(breaks, F, "breaks")
     _check_int("link_tracks", "width", width, 16)
+    if camera is None:
+        camera = np.zeros((F, 2))
+    camera = np.asarray(camera, dtype=np.float64)
+    if camera.shape != (F, 2) or not np.isfinite(camera).all():
+        raise ValueError(f"camera must be finite with shape ({F}, 2), got {camera.shape}")
     cands = [np.asarray(c, dtype=np.float64) for c in cands]
     for f, c in enumerate(cands):
         if c.ndim != 2 or c.shape[1] < 3 or not np.isfinite(c[:, :3]).all():
@@ -796,10 +854,13 @@ def link_tracks(
     claimed = [np.zeros(len(c), bool) for c in cands]
     tried = [np.zeros(len(c), bool) for c in cands]
     tracklets: list[_Tracklet] = []
+    short: list[_Tracklet] = []
     for t, ia, ib, ic in _seeds(cands, segment, ref, cfg):
-        # A candidate already inside a grown tracklet, kept or not, seeds nothing new: the
-        # tracklet through it has been followed as far as it goes.
-        if tried[t][ib] or claimed[t - 1][ia] or claimed[t + 1][ic]:
+        # A triplet already inside grown tracklets, kept or not, seeds nothing new: the
+        # tracklet through it has been followed as far as it goes. (One shared point is not
+        # enough: a seed that straddles a hit grows into junk, and the ball's own triplet
+        # just after the hit must still get its turn.)
+        if (tried[t - 1][ia] and tried[t][ib] and tried[t + 1][ic]) or claimed[t][ib]:
             continue
         tr = _Tracklet(
             [t - 1, t, t + 1],
@@ -808,30 +869,99 @@ def link_tracks(
         )
         _grow(tr, cands, claimed, segment, ref, cfg, +1)
         _grow(tr, cands, claimed, segment, ref, cfg, -1)
+        verdict = _judge(tr, cands, camera, ref, cfg)
+        if verdict is None:
+            # Rejected: perhaps only for the junk it grew into at an end (past a hit, into an
+            # occlusion); judged again without it. Kept ones stay whole, so the gaps that
+            # their outliers leave are filled along their fit.
+            _trim(tr, t, ref, cfg)
+            verdict = _judge(tr, cands, camera, ref, cfg)
         for f, i in zip(tr.frames, tr.idx, strict=True):
             tried[f][i] = True
-        pts = np.array(tr.pts)
-        path = float(np.hypot(*np.diff(pts, axis=0).T).sum())
-        scores = np.array([cands[f][i, 2] for f, i in zip(tr.frames, tr.idx, strict=True)])
-        speed = path / (tr.end - tr.start)
-        if (
-            len(tr.frames) < cfg.min_detections
-            or path < cfg.min_path_px * ref
-            or scores.mean() < cfg.min_mean_score
-            or speed < cfg.min_speed_px * ref
-            or _roughness(np.asarray(tr.frames, np.float64), pts, cfg.fit_window)
-            > cfg.max_roughness_px * ref
-        ):
+        if verdict is None:
+            continue
+        if verdict == "short":
+            short.append(tr)
             continue
         for f, i in zip(tr.frames, tr.idx, strict=True):
             claimed[f][i] = True
-        tr.weight = float(scores.sum()) - cfg.track_cost
-        tr.scores = scores.tolist()
         tracklets.append(tr)
+    tracklets += _attached(short, tracklets, claimed, segment, ref, cfg)
     chosen = _select(tracklets, F, cfg)
     result = _assemble(chosen, F, segment, ref, cfg)
     result.tracklets = chosen
     return result
+
+
+def _judge(
+    tr: _Tracklet, cands: list[FloatArray], camera: FloatArray, ref: float, cfg: TrackConfig
+) -> str | None:
+    """A grown tracklet's acceptance (TrackConfig): "long" (kept), "short" (kept if attached
+    to a kept one) or None (rejected); sets its scores and weight."""
+    if len(tr.frames) < cfg.min_attached:
+        return None
+    pts = np.array(tr.pts)
+    in_scene = pts - camera[tr.frames]
+    path = float(np.hypot(*np.diff(in_scene, axis=0).T).sum())
+    scores = np.array([cands[f][i, 2] for f, i in zip(tr.frames, tr.idx, strict=True)])
+    speed = path / (tr.end - tr.start)
+    if (
+        scores.mean() < cfg.min_mean_score
+        or speed < cfg.min_speed_px * ref
+        or _roughness(np.asarray(tr.frames, np.float64), pts, cfg.fit_window)
+        > cfg.max_roughness_px * ref
+    ):
+        return None
+    tr.weight = float(scores.sum()) - cfg.track_cost
+    tr.scores = scores.tolist()
+    if len(tr.frames) < cfg.min_detections or path < cfg.min_path_px * ref:
+        return "short"
+    if len(tr.frames) < cfg.sure_detections and scores.mean() < cfg.min_brief_score:
+        # Few points of middling blobs: as likely crowd flicker that lines up by chance.
+        return "short"
+    return "long"
+
+
+def _attached(
+    short: list[_Tracklet],
+    kept: list[_Tracklet],
+    claimed: list[NDArray[np.bool_]],
+    segment: NDArray,
+    ref: float,
+    cfg: TrackConfig,
+) -> list[_Tracklet]:
+    """The short tracklets that meet a kept one: within ``attach_gap`` frames of its end (or
+    start), in the same shot, either path carried over the gap landing within the growth
+    gate of the other's end point (the ball leaving a hit or a bounce, or arriving at one),
+    none of their candidates taken by another. A blob of crowd flicker that happens to line
+    up elsewhere in the frame meets nothing."""
+    out: list[_Tracklet] = []
+    for tr in short:
+        if any(claimed[f][i] for f, i in zip(tr.frames, tr.idx, strict=True)):
+            continue
+        if any(_meet(a, b, segment, ref, cfg) for k in kept for a, b in ((k, tr), (tr, k))):
+            for f, i in zip(tr.frames, tr.idx, strict=True):
+                claimed[f][i] = True
+            out.append(tr)
+    return out
+
+
+def _meet(a: _Tracklet, b: _Tracklet, segment: NDArray, ref: float, cfg: TrackConfig) -> bool:
+    """Whether tracklet ``b`` starts where ``a`` ends (see :func:`_attached`)."""
+    gap = b.start - a.end
+    if not (1 <= gap <= cfg.attach_gap) or segment[a.end] != segment[b.start]:
+        return False
+    fa, pa = (
+        np.asarray(a.frames[-cfg.fit_window :], np.float64),
+        np.asarray(a.pts[-cfg.fit_window :]),
+    )
+    fb, pb = np.asarray(b.frames[: cfg.fit_window], np.float64), np.asarray(b.pts[: cfg.fit_window])
+    for frames, pts, f, p in ((fa, pa, b.start, pb[0]), (fb, pb, a.end, pa[-1])):
+        speed = float(np.hypot(*np.diff(pts, axis=0).T).mean())
+        pred = _quadratic_predict(frames, pts, np.array([float(f)]))[0]
+        if math.hypot(*(p - pred)) <= cfg.gate_px * ref + cfg.gate_frac * speed:
+            return True
+    return False
 
 
 def _seeds(
@@ -915,6 +1045,45 @@ def _grow(
             misses += 1
             if misses > cfg.max_gap:
                 return
+
+
+def _trim(tr: _Tracklet, seed: int, ref: float, cfg: TrackConfig) -> None:
+    """Cut a grown tracklet at the first point, going out from its seed (frames ``seed - 1``
+    to ``seed + 1``), that sits off the quadratic fit of the ``fit_window`` points before it by
+    more than 1.5 outlier limits (extrapolated; half as much again per missed frame). Growth
+    past a hit or into an occlusion takes the nearest blob in a widening gate, and that junk
+    would fail the whole tracklet's smoothness test, losing the ball's part with it."""
+    frames = np.asarray(tr.frames, np.float64)
+    pts = np.asarray(tr.pts)
+    k0 = tr.frames.index(seed - 1)
+    lo, hi = k0, k0 + 3  # the kept points, [lo, hi)
+    w = cfg.fit_window
+    while hi < len(frames):
+        before = slice(max(lo, hi - w), hi)
+        if not _fits(frames[before], pts[before], frames[hi], pts[hi], ref, cfg):
+            break
+        hi += 1
+    while lo > 0:
+        after = slice(lo, min(hi, lo + w))
+        if not _fits(frames[after], pts[after], frames[lo - 1], pts[lo - 1], ref, cfg):
+            break
+        lo -= 1
+    for seq in (tr.frames, tr.idx, tr.pts):
+        seq[:] = seq[lo:hi]
+
+
+def _fits(
+    frames: FloatArray, pts: FloatArray, f: float, p: FloatArray, ref: float, cfg: TrackConfig
+) -> bool:
+    """Whether ``p`` at frame ``f`` continues the points (N, 2) at ``frames`` (N,)."""
+    pred = _quadratic_predict(frames, pts, np.array([f]))[0]
+    near = np.argsort(np.abs(frames - f), kind="stable")[:2]
+    speed = float(np.hypot(*(pts[near[0]] - pts[near[1]]))) / max(
+        abs(frames[near[0]] - frames[near[1]]), 1.0
+    )
+    gap = float(np.abs(frames - f).min())
+    limit = 1.5 * (cfg.outlier_px * ref + cfg.outlier_frac * speed) * (1.0 + 0.5 * (gap - 1))
+    return math.hypot(*(p - pred)) <= limit
 
 
 def _roughness(frames: FloatArray, pts: FloatArray, window: int) -> float:
@@ -1207,7 +1376,10 @@ class BallTracker:
             cands.append(res.cands)
             breaks.append(brk or res.status == "cut")
             brk = False
-        link = link_tracks(cands, np.asarray(breaks, bool), max(self._width, 16), self.config.track)
+        camera = np.array([self._results[pos[frames[r]]].camera for r in distinct]).reshape(-1, 2)
+        link = link_tracks(
+            cands, np.asarray(breaks, bool), max(self._width, 16), self.config.track, camera
+        )
         uv = np.full((N, 2), np.nan)
         src = np.zeros(N, np.int8)
         rows = np.asarray(distinct, dtype=int)
