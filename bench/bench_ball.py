@@ -33,22 +33,12 @@ import cv2
 import numpy as np
 import torch
 
+from _common import cpu_name, h264_round_trip
 from courtnav.extract.ball import ClassicDetector, detect_single, link_tracks
 from courtnav.extract.media import iter_frames
 from courtnav.extract.tracknet import NetworkDetector, TrackNetConfig, TrackNetModel
 
 _CLOCK = time.perf_counter
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
 
 
 def match_frames(match: Path, n: int) -> list[np.ndarray]:
@@ -72,10 +62,6 @@ def match_frames(match: Path, n: int) -> list[np.ndarray]:
 
 def rendered_frames(n: int, style: str = "olympic_blue", seed: int = 3) -> list[np.ndarray]:
     """``n`` consecutive matchplay frames rendered here (1280x720), H.264 round-tripped."""
-    import io
-
-    import av
-
     from courtnav.synth.director import plan_broadcast
     from courtnav.synth.rally import generate_match
     from courtnav.synth.render import MatchplayRenderer
@@ -91,20 +77,7 @@ def rendered_frames(n: int, style: str = "olympic_blue", seed: int = 3) -> list[
         for f in range(start, start + n)
         if plan.scene[f] == "matchplay"
     ]
-    buf = io.BytesIO()
-    with av.open(buf, "w", format="mp4") as container:
-        stream = container.add_stream("libx264", rate=25)
-        stream.width, stream.height, stream.pix_fmt = 1280, 720, "yuv420p"
-        for i, frame in enumerate(frames):
-            vf = av.VideoFrame.from_ndarray(frame, format="bgr24")
-            vf.pts = i
-            for packet in stream.encode(vf):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
-    buf.seek(0)
-    with av.open(buf) as container:
-        return [f.to_ndarray(format="bgr24") for f in container.decode(video=0)]
+    return h264_round_trip(frames)
 
 
 def _per_frame_ms(fn, frames: list[np.ndarray]) -> float:
@@ -186,7 +159,7 @@ def main() -> None:
         f"ball trackers, {w}x{h}, {source}, {len(frames)} frames, {args.runs} runs, "
         f"{args.threads} thread(s), {clock}"
     )
-    print(f"CPU: {_cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"CPU: {cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for name, values in rows.items():
         ms = statistics.median(values)
         print(f"  {name:20s}: {ms:8.2f} ms/frame  {1000 / ms:8.1f} fps")

@@ -21,9 +21,7 @@ cv2 and BLAS are set to one thread, so the figures are for a single core.
 from __future__ import annotations
 
 import argparse
-import io
 import os
-import platform
 import statistics
 import time
 
@@ -34,38 +32,8 @@ import av
 import cv2
 import numpy as np
 
+from _common import cpu_name, h264_round_trip
 from courtnav.extract.court import CourtTracker, detect_court
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
-def h264_round_trip(frames: list[np.ndarray], fps: int = 25, crf: int = 23) -> list[np.ndarray]:
-    """Encode BGR frames with libx264 in memory and decode them again."""
-    buf = io.BytesIO()
-    with av.open(buf, "w", format="mp4") as container:
-        stream = container.add_stream("libx264", rate=fps)
-        stream.width, stream.height = frames[0].shape[1], frames[0].shape[0]
-        stream.pix_fmt = "yuv420p"
-        stream.options = {"preset": "veryfast", "crf": str(crf)}
-        for i, frame in enumerate(frames):
-            vf = av.VideoFrame.from_ndarray(frame, format="bgr24")
-            vf.pts = i
-            for packet in stream.encode(vf):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
-    buf.seek(0)
-    with av.open(buf) as container:
-        return [f.to_ndarray(format="bgr24") for f in container.decode(video=0)]
 
 
 def synthetic_frames(
@@ -168,7 +136,7 @@ def main() -> None:
     print(
         f"court stage, {w}x{h}, {source}, {len(frames)} frames, {args.runs} runs, 1 thread, {clock}"
     )
-    print(f"CPU: {_cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"CPU: {cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"  full detection : {result['full_ms']:7.2f} ms/frame")
     print(f"  tracked frame  : {result['tracked_ms']:7.2f} ms/frame")
     print(f"  carried frame  : {result['carried_ms']:7.2f} ms/frame")

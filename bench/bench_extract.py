@@ -11,24 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
 import time
 from pathlib import Path
 
+from _common import cpu_name
 from courtnav.data import default_canonical_camera
 from courtnav.extract.media import iter_frames
 from courtnav.extract.pipeline import ExtractConfig, extract_video, parse_oracle
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:
@@ -60,7 +50,7 @@ def main() -> None:
         "ratio_extract_to_decode": round(statistics.median(full) / statistics.median(decode), 3),
         "stage_seconds_last_run": stages[-1],
         "runs": args.runs,
-        "cpu": cpu_model(),
+        "cpu": cpu_name(),
     }
     print(json.dumps(report, indent=2))
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import time
 from collections.abc import Callable
@@ -31,6 +30,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 import torch
 
+from _common import cpu_name
 from courtnav.data.windows import WindowConfig, WindowSet
 from courtnav.policy import TrainConfig, make_policy
 from courtnav.policy.export import export_diffusion
@@ -39,17 +39,6 @@ from courtnav.policy.export import export_diffusion
 CANONICAL_P = np.array(
     [[1100.0, 0.0, 640.0, 0.0], [0.0, -260.0, 380.0, 4400.0], [0.0, 0.06, 0.0, 1.0]]
 )
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def synthetic_windows(n: int, seed: int, config: WindowConfig) -> WindowSet:
@@ -135,7 +124,7 @@ def main() -> None:
         return f"| {name} | " + " | ".join(f"{x:.2f}" for x in figures) + " |"
 
     steps = diffusion.params.num_inference_steps
-    print(f"CPU: {_cpu_name()} (1 thread); load average {os.getloadavg()[0]:.1f}")
+    print(f"CPU: {cpu_name()} (1 thread); load average {os.getloadavg()[0]:.1f}")
     print(
         f"diffusion: U-Net {dims}, {diffusion.n_parameters} parameters (with EMA copy), "
         f"{steps} DDIM steps, horizon {diffusion.horizon}"

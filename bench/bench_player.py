@@ -23,10 +23,8 @@ cv2 and BLAS are set to one thread, so the figures are for a single core.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
-import platform
 import statistics
 import time
 from pathlib import Path
@@ -34,11 +32,11 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import av
 import cv2
 import numpy as np
 import pandas as pd
 
+from _common import cpu_name, h264_round_trip
 from courtnav.extract.player import (
     PlayerConfig,
     PlayerTracker,
@@ -50,37 +48,6 @@ from courtnav.extract.player import (
 # Wall time by default; --cpu uses the process's CPU time, the fairer single-core figure on
 # a shared, loaded machine (it leaves out the waits for a core).
 _CLOCK = time.perf_counter
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
-def h264_round_trip(frames: list[np.ndarray], fps: int = 25, crf: int = 23) -> list[np.ndarray]:
-    """Encode BGR frames with libx264 in memory and decode them again."""
-    buf = io.BytesIO()
-    with av.open(buf, "w", format="mp4") as container:
-        stream = container.add_stream("libx264", rate=fps)
-        stream.width, stream.height = frames[0].shape[1], frames[0].shape[0]
-        stream.pix_fmt = "yuv420p"
-        stream.options = {"preset": "veryfast", "crf": str(crf)}
-        for i, frame in enumerate(frames):
-            vf = av.VideoFrame.from_ndarray(frame, format="bgr24")
-            vf.pts = i
-            for packet in stream.encode(vf):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
-    buf.seek(0)
-    with av.open(buf) as container:
-        return [f.to_ndarray(format="bgr24") for f in container.decode(video=0)]
 
 
 def rendered_frames(width: int, height: int, n: int, style: str, seed: int = 1):
@@ -220,7 +187,7 @@ def main() -> None:
     clock = "CPU time" if args.cpu else "wall time"
     detectors = [d.strip() for d in args.detector.split(",") if d.strip()]
     print(
-        f"CPU: {_cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} "
+        f"CPU: {cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} "
         f"cores; 1 thread, {clock}"
     )
 

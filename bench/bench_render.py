@@ -23,19 +23,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import cv2
 import numpy as np
 
+from _common import cpu_name
 from courtnav.geometry import broadcast_camera, look_at
 from courtnav.synth.render import FrameState, MatchplayRenderer
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def _states(n: int, fps: float) -> list[FrameState]:
@@ -100,7 +90,7 @@ def main() -> None:
             renderer.render(cam, st)
         rates.append(args.frames / (time.perf_counter() - t0))
         cpu_rates.append(args.frames / (time.process_time() - c0))
-    machine = f"{_cpu_name()}, {os.cpu_count()} logical CPUs"
+    machine = f"{cpu_name()}, {os.cpu_count()} logical CPUs"
     runtime = f"{platform.python_implementation()} {platform.python_version()}"
     print(f"machine: {machine}, {runtime}, OpenCV {cv2.__version__} (1 thread)")
     camera = "static" if args.static else "panning"
