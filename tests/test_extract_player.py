@@ -64,6 +64,10 @@ def camera():
         ("background_ratio", 1.5),
         ("shadow_ratio", (0.9, 0.3)),
         ("max_area_m2", 0.1),
+        ("max_blob_m2", 10.0),
+        ("still_every", 0),
+        ("still_diff", -1.0),
+        ("still_search_s", math.inf),
     ],
 )
 def test_config_rejects_bad_values(field, value):
@@ -349,16 +353,22 @@ def test_stage_without_court_writes_nan_and_counts():
         tracker.update(1, 0.04, np.zeros((H_PX, W), np.uint8), {"H": None})
 
 
-def _render_sequence(style: str, n: int, pan_deg: float, move: bool, seed: int = 0):
+def _render_sequence(
+    style: str, n: int, pan_deg: float, move: bool, seed: int = 0, still_s: float = 0.0
+):
     """Frames of a near player driving across the baseline (or sitting still) under a main
-    camera that pans about its centre, with the exact H, k1 and truth foot points."""
+    camera that pans about its centre, with the exact H, k1 and truth foot points; a moving
+    player waits ``still_s`` before he drives off."""
     render = pytest.importorskip("courtnav.synth.render")
     base = broadcast_camera(W, H_PX, distance=20.0, height_m=10.0, hfov_deg=42.0, k1=-0.015)
     renderer = render.MatchplayRenderer(style, W, H_PX, seed)
     frames, truth = [], []
     for i in range(n):
         t = i / 25.0
-        if move:
+        if move and t < still_s:
+            x, heading, speed = -2.5, 0.0, 0.0
+        elif move:
+            t -= still_s
             # Drives forward along +x, then turns to face the net and waits.
             x = -2.5 + 1.6 * min(t, 2.0)
             heading = 0.0 if t < 2.0 else math.pi / 2
@@ -367,7 +377,7 @@ def _render_sequence(style: str, n: int, pan_deg: float, move: bool, seed: int =
             x, heading, speed = 0.8, math.pi / 2, 0.0
         players = np.array([[x, -13.8, heading, speed, 0.0], [0.5, 13.0, -math.pi / 2, 0, 0]])
         state = render.FrameState(
-            t, np.full(3, np.nan), np.full(3, np.nan), players, np.zeros(2), np.ones(2)
+            i / 25.0, np.full(3, np.nan), np.full(3, np.nan), players, np.zeros(2), np.ones(2)
         )
         angle = math.radians(pan_deg) * i / max(n - 1, 1)
         target = np.array([20.0 * math.sin(angle), -4.0, 0.0])
@@ -432,6 +442,36 @@ def test_finish_bridges_short_gaps():
     bridged = out.loc[out["frame"].isin(gap), ["player_x", "player_y"]].to_numpy()
     assert np.isfinite(bridged).all()
     assert np.abs(bridged - truth[sorted(gap)]).max() < 0.5
+
+
+def test_a_player_still_in_the_first_view_is_found_where_he_stood():
+    # He waits in the first view, so the model learns him in and sees him only once he
+    # drives off; the background learnt after that shows the empty spot he left.
+    frames, truth = _render_sequence("olympic_blue", 90, pan_deg=1.0, move=True, still_s=1.2)
+    tracks, tracker = track_frames(frames, PlayerConfig(still_search_s=20.0))
+    first = min(seg.frames[0] for seg in tracker._segments)
+    assert first > 5  # invisible while still
+    (still,) = [s for s in tracker._stills if s.xy is not None]
+    before = tracks[["player_x", "player_y"]].to_numpy()[:first]
+    assert np.isfinite(before).all()
+    assert np.abs(before - truth[:first]).max() < 0.4
+    # Without the search (the default), those frames stay empty.
+    off, _ = track_frames(frames, PlayerConfig())
+    assert off[["player_x", "player_y"]].iloc[:first].isna().all().all()
+
+
+def test_a_view_darkened_all_over_is_no_player():
+    # The first frames after a cutaway, or a cloud: the model takes the whole view for
+    # shadow. That is neither a silhouette nor a track.
+    frames, _ = _render_sequence("olympic_blue", 16, pan_deg=0.0, move=False)
+    tracker = PlayerTracker()
+    for i, t, bgr, Hm, k1 in frames:
+        dark = i >= 10
+        img = (bgr * 0.75).astype(np.uint8) if dark else bgr
+        tracker.update(i, t, img, {"H": Hm.ravel().tolist(), "k1": k1})
+        if dark:
+            assert tracker.last_blobs == [] and tracker._ekf is None
+    assert tracker.stats["tracks"] == 0
 
 
 # --- real broadcasts -------------------------------------------------------------------------

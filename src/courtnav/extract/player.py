@@ -192,8 +192,11 @@ class PlayerConfig:
     ``shadow_threshold``; it learns every ``learn_every`` frames, never where the tracked
     player is once the track is confirmed (it has moved ``confirm_m`` on the court and
     ``confirm_px`` on the screen, or started on a mature model), for at most ``max_hold_s``
-    after it last moved. ``reset_fraction`` of the view in the foreground at once means the
-    model no longer fits (a wrong ``H``, a lighting jump): it restarts. Extra shadow test:
+    after it last moved. ``reset_fraction`` of the view in the foreground or shadow at once
+    means the model no longer fits (a wrong ``H``, a lighting jump, the first frames after a
+    cutaway): it restarts. A component of foreground and shadow over ``max_blob_m2`` is far
+    larger than any player and his shadow: a part of the view the model fails on, never a
+    candidate and never held out of learning. Extra shadow test:
     ``shadow_ratio`` (low, high) brightness and ``shadow_chroma`` / ``shadow_chroma_rel``
     colour tolerance (see ``_shadow_like``).
 
@@ -205,6 +208,18 @@ class PlayerConfig:
     ``min_start_height`` of a standing player's height (1.8 m) at its near edge or taller: a
     score graphic that slides a little in the view, or the racket arm of a player whom the
     model has learnt in, is flatter than any seated player (0.6-0.8 of it on the renders).
+
+    Still start: a player standing still in the first view after a (re)start is learnt into
+    the background. Until ``still_search_s`` after that view, every ``still_every`` frames
+    the view is compared with the background learnt since: where a cell's colour differs by
+    ``still_diff`` (0-255 levels, Euclidean) or more, and the silhouette there is one that
+    could start a track, lying ``still_left_m`` or more from where the running, confirmed
+    track is now, the player stood there; ``finish`` writes that spot into the untracked
+    frames between the view and the first track after it. Off by default
+    (``still_search_s = 0``): on the 1-minute renders it raises the tracked share from
+    0.74-0.93 to 0.93-1.00 but the median error from 0.09-0.20 m to 0.10-0.26 m (the spot
+    it finds after a cutaway can be a metre short of the feet, and it holds the spot after
+    the player has walked off), and on the real clips it moves the median from 0.76 to 0.81 m.
 
     Detector: ``detector`` (``DETECTORS``), ``detect_every`` frames, ``yolo_weights`` (a
     path, for ``"yolo"``), ``hog_threshold`` (SVM margin), ``hog_bottom`` fraction of a HOG
@@ -239,6 +254,11 @@ class PlayerConfig:
     ghost_ratio: float = 0.8
     min_edge_cells: int = 2
     min_start_height: float = 0.5
+    max_blob_m2: float = 60.0
+    still_search_s: float = 0.0
+    still_every: int = 5
+    still_diff: float = 40.0
+    still_left_m: float = 1.0
     detector: DetectorName = "motion"
     detect_every: int = 10
     yolo_weights: str | None = None
@@ -289,6 +309,10 @@ class PlayerConfig:
             "max_hold_s",
             "replace_after_s",
             "min_start_height",
+            "max_blob_m2",
+            "still_search_s",
+            "still_diff",
+            "still_left_m",
         )
         for name in positive:
             value = getattr(self, name)
@@ -304,6 +328,11 @@ class PlayerConfig:
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.max_blob_m2 < self.max_area_m2:
+            raise ValueError(
+                f"max_blob_m2 ({self.max_blob_m2}) must be at least max_area_m2 "
+                f"({self.max_area_m2})"
+            )
         if self.max_area_m2 <= self.min_area_m2:
             raise ValueError(
                 f"max_area_m2 ({self.max_area_m2}) must exceed min_area_m2 ({self.min_area_m2})"
@@ -318,6 +347,7 @@ class PlayerConfig:
             ("detect_every", 1),
             ("min_edge_cells", 1),
             ("learn_every", 1),
+            ("still_every", 1),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -707,7 +737,11 @@ def motion_blobs(
     cell_area = grid.dx * grid.dy
     core_cells = config.core_half_width_m / grid.dx
     out: list[Detection] = []
-    for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] * cell_area >= config.min_area_m2)[0] + 1:
+    areas = stats[1:, cv2.CC_STAT_AREA] * cell_area
+    # Far larger than a player with his shadow: where the model fails (after a cutaway, a
+    # lighting change), not a body; its near edge is wherever the failure happens to end.
+    sized = (areas >= config.min_area_m2) & (areas <= config.max_blob_m2)
+    for k in np.nonzero(sized)[0] + 1:
         x0, y0, w, h = (int(v) for v in stats[k, :4])
         sub = labels[y0 : y0 + h, x0 : x0 + w] == k
         crop = (slice(y0, y0 + h), slice(x0, x0 + w))
@@ -1023,6 +1057,26 @@ class _Segment:
     measured: list[bool] = field(default_factory=list)
 
 
+@dataclass
+class _StillStart:
+    """The first view of a background model, kept to find a player who stood still in it.
+
+    ``view`` (ny, nx, 3) and ``valid`` (ny, nx) the court-plane view and its cells in the
+    frame, ``map_u``/``map_v`` (ny, nx) and ``H`` (3, 3) its frame's maps and homography;
+    ``xy`` (2,) the foot point found there (None until found).
+    """
+
+    frame: int
+    t: float
+    view: NDArray[np.uint8]
+    valid: NDArray[np.bool_]
+    map_u: NDArray[np.float32]
+    map_v: NDArray[np.float32]
+    H: FloatArray
+    xy: FloatArray | None = None
+    found_frame: int = -1
+
+
 class PlayerTracker:
     """The near-player frame stage of ``extract/pipeline.py`` (``name = "player"``).
 
@@ -1072,6 +1126,8 @@ class PlayerTracker:
         self._moved_t = -math.inf
         self._moving_t = -math.inf
         self._size = (720, 1280)
+        self._stills: list[_StillStart] = []
+        self._still_model: CourtPlaneBackground | None = None
         self.last_blobs: list[Detection] = []
         self.last_detection: Detection | None = None  # the detector's best, when it ran
         self.last_measurement: Detection | None = None  # what updated the filter
@@ -1107,6 +1163,7 @@ class PlayerTracker:
         self.last_measurement = measurement
         self._correct(frame_index, t, H, measurement, F)
         self._background.learn(view, self._hold(t, labels, measurement))
+        self._find_still(frame_index, t, view, valid, map_u, map_v, H)
 
         if self._ekf is None:
             self.stats["player_lost"] += 1
@@ -1130,7 +1187,14 @@ class PlayerTracker:
         view = cv2.remap(bgr, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         fg = self._background.foreground(view)
         fg[~valid] = 0
-        if (fg == 255).sum() > self.config.reset_fraction * max(int(valid.sum()), 1):
+        limit = self.config.reset_fraction * max(int(valid.sum()), 1)
+        shadow = int((fg == 127).sum())
+        if shadow > limit and shadow * self.grid.dx * self.grid.dy > self.config.max_blob_m2:
+            # Shadow over much of the view at once (the first frames after a cutaway, a
+            # cloud), far more than a player casts, is the exposure or the light: as shadow it would
+            # join everything into one component. What differs in colour still stands out.
+            fg[fg == 127] = 0
+        if (fg == 255).sum() > limit:
             # The model no longer describes the scene (a wrong H, a lighting jump): restart.
             self.stats["background_resets"] += 1
             self._background = CourtPlaneBackground(self.config)
@@ -1138,6 +1202,59 @@ class PlayerTracker:
             fg[:] = 0
             self._drop_track()
         return view, fg, valid, map_u, map_v
+
+    def _find_still(
+        self,
+        frame_index: int,
+        t: float,
+        view: NDArray[np.uint8],
+        valid: NDArray[np.bool_],
+        map_u: NDArray[np.float32],
+        map_v: NDArray[np.float32],
+        H: FloatArray,
+    ) -> None:
+        """Keep the first view of each background model and look in it for a still player.
+
+        A player who stands still in the first view is learnt in as background and is found
+        only once he moves. The background learnt after he has left shows the empty spot, so
+        the first view differs from it exactly where he stood. Looked for only while a
+        confirmed track (a player who has moved) runs away from that spot, so that the
+        background has had him off the spot to learn it, and the spot is not the player
+        standing there still.
+        """
+        c = self.config
+        if self._background is not self._still_model:
+            self._still_model = self._background
+            self._stills.append(
+                _StillStart(frame_index, t, view.copy(), valid.copy(), map_u, map_v, H.copy())
+            )
+            return
+        still = self._stills[-1]
+        background = self._background.image
+        if (
+            still.xy is not None
+            or background is None
+            or self._ekf is None
+            or not self._confirmed
+            or t - still.t > c.still_search_s
+            or (frame_index - still.frame) % c.still_every
+        ):
+            return
+        diff = still.view.astype(np.int16) - background.astype(np.int16)
+        changed = np.sqrt((diff.astype(np.float32) ** 2).sum(axis=2)) >= c.still_diff
+        both = still.valid & valid
+        fg = np.where(changed & both, 255, 0).astype(np.uint8)
+        sigma = c.motion_sigma_px * self._size[0] / _REFERENCE_HEIGHT
+        blobs, _ = motion_blobs(
+            fg, both, still.view, background, self.grid, still.map_u, still.map_v, c, sigma
+        )
+        rest = np.array([0.0, float(self.footprint.edge_offset(self.footprint.rest_heading))])
+        here = self._ekf.x[:2]
+        for det in blobs:
+            xy = det.edge_xy + rest
+            if np.linalg.norm(xy - here) >= c.still_left_m and self._plausible_start(still.H, det):
+                still.xy, still.found_frame = xy, frame_index
+                return
 
     def _predict(self, t: float) -> FloatArray:
         """Advance the filter to ``t`` (dropping a track unseen for too long); returns F."""
@@ -1446,6 +1563,7 @@ class PlayerTracker:
                 pos = frame_pos.reindex(seg.frames).to_numpy()
                 ok = np.isfinite(pos)
                 xy[pos[ok].astype(int)] = xs[ok, :2]
+        self._fill_stills(out, xy)
         xy = self._bridge_gaps(out, xy)
         has_h = out["H"].notna().to_numpy()
         xy[~has_h] = np.nan
@@ -1459,6 +1577,31 @@ class PlayerTracker:
         out["player_u"], out["player_v"] = uv[:, 0], uv[:, 1]
         self.stats["player_lost"] = int((has_h & ~np.isfinite(xy).all(axis=1)).sum())
         return out
+
+    def _fill_stills(self, tracks: pd.DataFrame, xy: FloatArray) -> None:
+        """Write each still spot found into its frames (in place, ``xy`` (N, 2)): from its
+        model's first view up to the first track that starts within ``still_left_m`` of it
+        (the player walking off), or, with none such, into the untracked frames up to the
+        first track. Tracks before the one that walks off are what the model showed of a
+        player it had learnt in: an arm, a racket, a shadow."""
+        frames = tracks["frame"].to_numpy()
+        untracked = ~np.isfinite(xy).all(axis=1)
+        segments = sorted((seg for seg in self._segments if seg.frames), key=lambda g: g.frames[0])
+        for still in self._stills:
+            if still.xy is None:
+                continue
+            later = [seg for seg in segments if seg.frames[0] >= still.frame]
+            near = [
+                seg
+                for seg in later
+                if np.linalg.norm(seg.x_filt[0][:2] - still.xy) <= self.config.still_left_m
+            ]
+            if near:
+                rows = (frames >= still.frame) & (frames < near[0].frames[0])
+            else:
+                end = later[0].frames[0] if later else still.found_frame
+                rows = (frames >= still.frame) & (frames < end) & untracked
+            xy[rows] = still.xy
 
     def _bridge_gaps(self, tracks: pd.DataFrame, xy: FloatArray) -> FloatArray:
         """Linear interpolation over gaps of at most ``max_gap_s`` between two positions the
