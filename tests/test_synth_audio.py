@@ -18,7 +18,9 @@ from courtnav.synth.audio import (
     LAYERS,
     SPEED_OF_SOUND,
     AudioParams,
+    ClipVariety,
     PlayerTimbre,
+    aac_round_trip,
     applause,
     bounce_sound,
     hit_features,
@@ -80,10 +82,11 @@ def rally_script(
 
 
 def first_crossing(x: np.ndarray, centre: int, before: int, after: int) -> int:
-    """First sample near `centre` whose magnitude reaches 10 % of the window's peak."""
+    """First sample near `centre` whose magnitude reaches 5 % of the window's peak (a hit
+    builds up over the 1-8 ms the ball is on the strings, but starts at once)."""
     lo = max(centre - before, 0)
     window = np.abs(x[lo : centre + after])
-    return lo + int(np.argmax(window >= 0.1 * window.max()))
+    return lo + int(np.argmax(window >= 0.05 * window.max()))
 
 
 @pytest.fixture(scope="module")
@@ -117,8 +120,8 @@ def test_detected_onsets_line_up_with_hits(script):
     onsets = sharp_onsets(x.mean(axis=1), SR, min_rise_db=25.0)
     hit_t = s.events.loc[s.events["kind"] == "hit", "t"].to_numpy()
     nearest = np.abs(hit_t[:, None] - onsets[None, :]).min(axis=1)
-    # The 1 ms envelope finds each hit to within its frame.
-    assert np.all(nearest <= 0.002)
+    # The 1 ms envelope finds each hit within the 1-8 ms its sound takes to build up.
+    assert np.all(nearest <= 0.006)
 
 
 def test_offset_and_travel_delay_move_the_sound():
@@ -144,7 +147,14 @@ def test_defaults_keep_timing_exact():
 # -- levels and character ------------------------------------------------------------------
 
 
-def test_bounces_are_quieter_and_duller_than_hits():
+def _band_share(x: np.ndarray, lo: float, hi: float) -> float:
+    """Share of a sound's energy between `lo` and `hi` Hz."""
+    power = np.abs(np.fft.rfft(x.astype(float))) ** 2
+    freqs = np.fft.rfftfreq(len(x), 1.0 / SR)
+    return float(power[(freqs >= lo) & (freqs < hi)].sum() / power.sum())
+
+
+def test_bounces_are_quieter_than_hits_and_ring_less():
     rng = np.random.default_rng(0)
     hits = [
         hit_sound(rng, SR, rng.uniform(15, 50), str(rng.choice(["flat", "topspin", "slice"])))
@@ -152,11 +162,27 @@ def test_bounces_are_quieter_and_duller_than_hits():
     ]
     bounces = [bounce_sound(rng, SR, rng.uniform(8, 30)) for _ in range(60)]
     for measure in (lambda x: np.max(np.abs(x)), lambda x: np.sum(x.astype(float) ** 2)):
-        assert np.mean([measure(b) for b in bounces]) < 0.5 * np.mean([measure(h) for h in hits])
-    pad = np.zeros(SR // 2)
-    hit_c = [hit_features(np.concatenate([pad, h, pad]), SR, [0.5])[0, 0] for h in hits[:20]]
-    bounce_c = [hit_features(np.concatenate([pad, b, pad]), SR, [0.5])[0, 0] for b in bounces[:20]]
-    assert np.median(bounce_c) < np.median(hit_c)
+        assert np.mean([measure(b) for b in bounces]) < 0.7 * np.mean([measure(h) for h in hits])
+    # What a hit has and a bounce has not: the strings' and frame's modes at 450-2200 Hz.
+    hit_modes = np.median([_band_share(h, 450.0, 2200.0) for h in hits])
+    bounce_modes = np.median([_band_share(b, 450.0, 2200.0) for b in bounces])
+    assert bounce_modes < hit_modes
+
+
+def test_near_bounces_are_as_bright_as_hits():
+    # On real broadcasts a bounce near the microphone rises at 3-9 kHz as a hit does.
+    rng = np.random.default_rng(1)
+    hits = [hit_sound(rng, SR, rng.uniform(15, 50)) for _ in range(30)]
+    near = [bounce_sound(rng, SR, 20.0, brightness=1.0) for _ in range(30)]
+    far = [bounce_sound(rng, SR, 20.0, brightness=0.3) for _ in range(30)]
+    share = {
+        name: np.median([_band_share(x, 3000.0, 9000.0) for x in sounds])
+        for name, sounds in (("hit", hits), ("near", near), ("far", far))
+    }
+    assert share["near"] > 0.5 * share["hit"]
+    assert share["far"] < share["near"]
+    with pytest.raises(ValueError, match="brightness"):
+        bounce_sound(rng, SR, 20.0, brightness=0.0)
 
 
 def test_bounces_are_quieter_than_hits_in_the_track(script):
@@ -179,9 +205,12 @@ def test_hit_sound_is_a_short_sharp_transient(shot):
     x = hit_sound(rng, SR, 30.0, shot, PlayerTimbre.sample(rng)).astype(float)
     assert x.dtype == float and np.all(np.isfinite(x))
     peak = int(np.argmax(np.abs(x)))
-    assert peak < int(0.002 * SR)  # the click peaks within 2 ms of the onset
+    assert peak < int(0.007 * SR)  # the click peaks within the ball's contact, 1-5 ms
     energy = np.cumsum(x**2)
-    assert energy[int(0.02 * SR)] > 0.9 * energy[-1]  # and is nearly all over in 20 ms
+    assert energy[int(0.02 * SR)] > 0.75 * energy[-1]  # most of it is over in 20 ms
+    # but the stadium answers: 20-40 ms on, the sound is 20-50 dB under its peak, not gone.
+    later = np.sqrt(np.mean(x[int(0.02 * SR) : int(0.04 * SR)] ** 2)) / np.abs(x).max()
+    assert -50.0 < 20 * np.log10(later) < -20.0
 
 
 def test_faster_hits_are_louder():
@@ -363,10 +392,10 @@ def test_hit_clips_round_trip(clips):
     for path, label, onset in items:
         info = sf.info(str(path))
         assert (info.samplerate, info.channels, info.subtype) == (SR, 1, "PCM_16")
-        assert info.frames == round(0.2 * SR)
+        assert info.frames == round(0.4 * SR)
         assert (onset is None) == (label == "none")
         if onset is not None:
-            assert 0.0 <= onset < 0.2
+            assert 0.05 <= onset <= 0.28
     with open(clips / "labels.csv", newline="") as f:
         assert next(csv.reader(f)) == ["file", "label", "onset_s"]
     assert not list(clips.glob("*.tmp")) and not list(clips.glob(".labels-*"))
@@ -458,6 +487,104 @@ def test_hand_made_layout_round_trips(tmp_path_factory, entries):
     assert [(p.name, label) for p, label, _ in got] == [(r[0], r[1]) for r in rows]
     for (_, _, onset), (want_label, want_onset) in zip(got, entries, strict=True):
         assert onset == (want_onset if want_label == "hit" else None)
+
+
+@pytest.mark.parametrize("bit_rate", [96000, 192000])
+@pytest.mark.parametrize("stereo", [False, True])
+def test_aac_round_trip_keeps_length_and_timing(bit_rate, stereo):
+    rng = np.random.default_rng(bit_rate)
+    x = np.zeros(SR // 2, np.float32)
+    x += 0.003 * rng.standard_normal(len(x)).astype(np.float32)
+    click = hit_sound(rng, SR, 30.0, "flat")[: SR // 10]
+    x[12000 : 12000 + len(click)] += 0.3 * click.astype(np.float32)
+    arr = np.stack([x, 0.5 * x], axis=1) if stereo else x
+    y = aac_round_trip(arr, SR, bit_rate)
+    assert y.shape == arr.shape and y.dtype == np.float32
+    mono = y.mean(axis=1) if stereo else y
+    ref = arr.mean(axis=1) if stereo else arr
+    # Aligned to the sample (no encoder priming left), and close to the input where it is loud.
+    lag = np.argmax(np.correlate(mono[11800:12600], ref[11900:12500], "valid")) - 100
+    assert lag == 0
+    err = np.sqrt(np.mean((mono - ref) ** 2)) / np.sqrt(np.mean(ref**2))
+    assert err < 0.3
+    # Lossy: not the input, and the coarser rate loses more.
+    assert not np.allclose(mono, ref, atol=1e-4)
+
+
+def test_aac_round_trip_rejects_bad_input():
+    with pytest.raises(ValueError, match="bit_rate"):
+        aac_round_trip(np.zeros(100), SR, 1000)
+    with pytest.raises(ValueError, match="x must be"):
+        aac_round_trip(np.zeros((100, 3)), SR, 128000)
+    with pytest.raises(ValueError, match="finite"):
+        aac_round_trip(np.full(100, np.nan), SR, 128000)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"smear_fraction": 1.5},
+        {"eq_db": -1.0},
+        {"codec_kbps": (200.0, 100.0)},
+        {"level_db": (float("nan"), 0.0)},
+        {"loud_crowd_db": (1.0,)},
+    ],
+)
+def test_clip_variety_rejects_bad_values(kwargs):
+    with pytest.raises(ValueError, match="ClipVariety"):
+        ClipVariety(**kwargs)
+
+
+def test_clip_variety_none_gives_the_match_model_and_default_differs(tmp_path):
+    plain = write_hit_clips(tmp_path / "plain", 2, 2, seed=3, variety=ClipVariety.none())
+    varied = write_hit_clips(tmp_path / "varied", 2, 2, seed=3)
+    # The same shuffled labels and first onset (drawn before any clip's sound), other sound.
+    rows_a = list(csv.reader(open(plain / "labels.csv")))
+    rows_b = list(csv.reader(open(varied / "labels.csv")))
+    assert [r[1] for r in rows_a] == [r[1] for r in rows_b] and rows_a[1] == rows_b[1]
+    a, _ = sf.read(str(plain / "clip_00000.wav"))
+    b, _ = sf.read(str(varied / "clip_00000.wav"))
+    assert a.shape == b.shape and not np.allclose(a, b, atol=1e-3)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_long_tail_keeps_a_hit_ringing(seed):
+    # Real hits ring on over the crowd for 150 ms and more; ClipVariety's tail rings longer
+    # than the renderer's own room, at 10-22 dB under the hit's peak.
+    from courtnav.synth.audio import _long_tail
+
+    rng = np.random.default_rng(seed)
+    click = hit_sound(rng, SR, 30.0, "flat")
+    y = _long_tail(rng, click, SR)
+    assert len(y) == max(len(click), SR // 2)
+    late = slice(SR // 10, SR // 5)
+    padded = np.zeros(len(y))
+    padded[: len(click)] = click
+    assert np.sum(y[late] ** 2) > 10.0 * np.sum(padded[late] ** 2)
+    tail_peak = np.max(np.abs(y - padded))
+    assert 10 ** (-23 / 20) <= tail_peak / np.max(np.abs(click)) <= 10 ** (-9 / 20)
+
+
+@pytest.mark.parametrize("option", ["lead_in_fraction", "recode_fraction"])
+def test_off_by_default_options_change_the_clips(tmp_path, option):
+    base = write_hit_clips(tmp_path / "base", 2, 1, seed=2)
+    other = write_hit_clips(tmp_path / "other", 2, 1, seed=2, variety=ClipVariety(**{option: 1.0}))
+    a = [sf.read(str(c.path))[0] for c in read_hit_clips(base)]
+    b = [sf.read(str(c.path))[0] for c in read_hit_clips(other)]
+    assert any(not np.allclose(u, v, atol=1e-3) for u, v in zip(a, b, strict=True))
+
+
+def test_codec_puts_energy_before_a_sharp_attack():
+    # The codec's pre-echo: energy in the few ms before an attack out of near silence, which
+    # real broadcast hits have and a plain WAV of the renderer's sound lacks.
+    rng = np.random.default_rng(5)
+    x = np.zeros(SR // 2, np.float32)
+    click = hit_sound(rng, SR, 40.0, "serve")[: SR // 10]
+    at = 12345
+    x[at : at + len(click)] = 0.5 * click.astype(np.float32)
+    y = aac_round_trip(x, SR, 96000)
+    before = slice(at - int(0.004 * SR), at - 16)
+    assert np.sqrt(np.mean(y[before] ** 2)) > 1e3 * (np.sqrt(np.mean(x[before] ** 2)) + 1e-9)
 
 
 def test_write_hit_clips_rejects_bad_arguments(tmp_path):

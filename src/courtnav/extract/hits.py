@@ -23,12 +23,14 @@ class-weighted cross-entropy on windows cut from labelled clips (the
 (+-`jitter_frames`) are hits; windows of `none` clips (bounces, squeaks, crowd, speech,
 applause, silence) and windows of hit clips at least `negative_gap_frames` from the onset
 are not. Training clips are augmented (see `augment`: gain, noise, codec-like band limits,
-reverberation and reflections, a bright click on hits, gating), non-hit clips are mixed with
+reverberation and reflections, gating; no brightening of hits alone, since bounces near the
+microphone are as bright as hits), non-hit clips are mixed with
 one another, hits overlaid with non-hits, and hits reversed in time serve as non-hits.
 
 Detection. The hit probability of every frame of a track; peaks above `threshold` with
-non-maximum suppression over `nms_s`; a peak kept only if its attack stands out from the
-half second around it (`attack_contrast`, which rejects claps in applause and consonants in
+non-maximum suppression over `nms_s`; optionally (`min_contrast_db`, off by default) a peak
+kept only if its attack stands out from the half second around it (`attack_contrast`, which
+rejects claps in applause and consonants in
 commentary); each refined to the sharpest attack within `refine_s`, so hit times are good
 to a millisecond or two.
 """
@@ -176,16 +178,20 @@ class HitDetectConfig:
     A hit where the probability peaks above `threshold`, at most one within `nms_s` (the most
     probable). A peak must also stand out from its surroundings: its attack (the largest
     per-frame attack strength within 20 ms) at least `min_contrast_db` above the 90th
-    percentile of the attacks within `context_s` around it (None turns this off). A racket
-    hit is the one sharp sound of its moment during play; claps in applause, a commentator's
-    consonants and crowd flutter come in crowds of similar ones. Kept peaks are refined to
+    percentile of the attacks within `context_s` around it (None, the default, turns this
+    off). A racket hit is the one sharp sound of its moment during play; claps in applause,
+    a commentator's consonants and crowd flutter come in crowds of similar ones. Kept peaks
+    are refined to
     the sharpest attack within `refine_s` (0 turns refinement off) of the energy above
     `refine_highpass_hz`.
     """
 
-    threshold: float = 0.5
+    # Chosen on a tuning match (seed 6001, never an evaluation seed): with hits that build up
+    # over a few ms as real ones do, the contrast check dropped more hits than false alarms
+    # at every threshold (F1 0.85 at 0.5 with 6 dB; 0.90 at 0.5, 0.95 at 0.85 without).
+    threshold: float = 0.85
     nms_s: float = 0.1
-    min_contrast_db: float | None = 6.0
+    min_contrast_db: float | None = None
     context_s: float = 0.5
     refine_s: float = 0.03
     refine_highpass_hz: float = 300.0
@@ -481,7 +487,7 @@ def augment(
     Gain -18..+8 dB; with some probability each: a codec-like low-pass (3.5-11 kHz), a
     high-pass (80-400 Hz), reverberation (decaying noise, RT60 0.3-1.5 s, 8-25 ms pre-delay,
     -22..-8 dB), 1-4 reflections (4-60 ms, -16..-6 dB, now and then a late echo at 60-180
-    ms), a bright click at a hit's onset, added coloured noise, and a gate
+    ms), added coloured noise, and a gate
     (the sound before a random moment 10-40 dB down, released over 1-20 ms) so that sound
     starting out of a quiet moment is seen too. A clip's `onset_s` (hit clips) keeps the gate
     at least 10 ms before the hit.
@@ -498,21 +504,6 @@ def augment(
         env[:at] = depth
         env[at : at + ramp] = np.linspace(depth, 1.0, len(env[at : at + ramp]))
         x = x * env
-    if onset_s is not None and rng.random() < 0.5:
-        # Real racket hits are bright: in the shared ATP clips the first 25 ms rise 8-14 dB
-        # over the crowd at 3-9 kHz, where the synthetic hits barely rise at all. A decaying
-        # high-passed click at the onset makes a synthetic hit look like a real one.
-        i = int(round(onset_s * sample_rate))
-        if 0 <= i < n:
-            m = min(int(0.02 * sample_rate), n - i)
-            click = rng.standard_normal(m) * np.exp(
-                -np.arange(m) / (rng.uniform(0.0003, 0.002) * sample_rate)
-            )
-            click = _sos_filter(click, "highpass", rng.uniform(1000.0, 4000.0), sample_rate)
-            peak = np.max(np.abs(x[i : i + max(int(0.005 * sample_rate), 1)])) + 1e-9
-            click *= peak * 10 ** (rng.uniform(-12.0, 0.0) / 20) / (np.max(np.abs(click)) + 1e-12)
-            x = x.copy()
-            x[i : i + m] += click
     if rng.random() < 0.5:
         rt60 = rng.uniform(0.3, 1.5)
         t = np.arange(int(rt60 * sample_rate / 3)) / sample_rate
@@ -1108,6 +1099,41 @@ def evaluate_hits(
     }
 
 
+def audible_hits(
+    full: np.ndarray,
+    hits_only: np.ndarray,
+    times: np.ndarray,
+    sample_rate: int,
+    min_db: float = 6.0,
+) -> np.ndarray:
+    """Which hits of a synthetic track rise `min_db` over the rest of its mix: `(K,)` bool.
+
+    `full` and `hits_only` `(N,)` or `(N, C)` are the same render with all layers and with
+    the hits alone; a hit at `times` `(K,)` (s) is audible when the highest 5 ms energy of
+    its first 25 ms in `hits_only` is `min_db` over the median 5 ms energy of the rest of the
+    mix within 0.3 s of it.
+    """
+    hits = _as_mono(hits_only, "hits_only").astype(np.float64)
+    mix = _as_mono(full, "full").astype(np.float64)
+    if len(mix) != len(hits):
+        raise ValueError(f"full and hits_only differ in length: {len(mix)} vs {len(hits)}")
+    rest = mix - hits
+    sample_rate = _check_rate(sample_rate)
+    w = max(int(0.005 * sample_rate), 1)
+    box = np.ones(w) / w
+    out = np.zeros(len(np.atleast_1d(times)), dtype=bool)
+    for k, t in enumerate(np.atleast_1d(np.asarray(times, dtype=np.float64))):
+        i = int(round(t * sample_rate))
+        own = hits[max(i, 0) : i + 5 * w]
+        around = rest[max(i - 60 * w, 0) : i + 60 * w]
+        if len(own) < w or len(around) < w:
+            continue
+        peak = np.convolve(own**2, box, "valid").max()
+        floor = np.median(np.convolve(around**2, box, "valid")) + 1e-20
+        out[k] = 10.0 * np.log10(peak / floor + 1e-20) >= min_db
+    return out
+
+
 __all__ = [
     "MODEL_FORMAT",
     "HitDetectConfig",
@@ -1117,6 +1143,7 @@ __all__ = [
     "HitTrainConfig",
     "attack_contrast",
     "attack_strength",
+    "audible_hits",
     "augment",
     "clip_windows",
     "evaluate_hits",

@@ -7,17 +7,29 @@ and the umpire's calls ("out", "fault", and the score after each point). Every l
 its own random stream, so switching one off leaves the others sample-for-sample the same.
 
 The hit detector trained on these sounds is run on real broadcast audio, so the sounds were
-tuned against the hits of the shared real ATP clips, measured the same way (a 20 ms window
-from the onset; the 1 ms envelope above 300 Hz; the 5 ms peak energy over the median 5 ms
-energy of the half second before):
+tuned against ten racket hits of the shared real ATP clips (clips 3, 4, 5 and 8, each seen
+as a contact in the frames), measured the same way on synthetic rallies:
 
-- spectral centroid of the hit window: real median 870 Hz (p10-p90 570-2900 Hz), these
-  900 Hz (720-1140 Hz);
-- decay to -10 dB / -20 dB (or to the noise floor): real medians 4 / 9 ms (p90 11 / 34 ms),
-  these 3 / 8 ms (p90 5 / 13 ms);
-- level over the background, for the onsets that rise 18 dB in the envelope: real median
-  17 dB (p10-p90 12-26 dB), these 19 dB (14-24 dB); over all hits these have median 15 dB
-  and p10 5 dB, since some real hits barely rise above the crowd at all.
+- per band (300-1500 Hz, 1.5-3 kHz, 3-9 kHz), the mean energy of the first 25 ms over the
+  median 1 ms energy of the 300 ms before: real medians 15 / 15 / 17 dB (3-9 kHz: 8-30 dB),
+  these 16 / 11 / 18 dB; the 1 ms peak: real 28 / 25 / 30 dB, these 25 / 20 / 29 dB;
+- how long a hit stays 3 dB over that background at 3-9 kHz: real median 72 ms (12-200),
+  these 70 ms: a short direct sound (down 20 dB in about 10 ms) and then the stadium's
+  reflections and tail (`_room_answer`), not a bare click;
+- `hit_features` (20 ms window from the onset; the 1 ms envelope above 300 Hz; the 5 ms
+  peak energy over the median 5 ms energy of the half second before): centroid real median
+  770 Hz (490-3200), these 1030 Hz; decay to -20 dB real 8.5 ms, these 12 ms; level over the
+  background real median 22 dB, these 20 dB (p10-p90 16-28 dB).
+
+A broadcast microphone hears nearly all hits: only `faint_hit_fraction` (3 %) are 10 dB down.
+Bounces have the hit's bright click (near the microphone a real bounce rises at 3-9 kHz as a
+hit does; far ones are duller) but none of the strings' and frame's modes, and sit some 8 dB
+under a hit. `write_hit_clips` makes its training clips with the match track's own sounds,
+level model (`_hit_level_db`, `_bounce`) and broadcast chain, so a clip is a stretch of match;
+then, so that a detector learns hits rather than this renderer, `ClipVariety` adds what real
+broadcasts have: the AAC codec the match writer and real clips use (`aac_round_trip`, random
+bit rate; its pre-echo puts energy just before an attack), softer attacks, random colour and
+level, and a louder crowd in some clips.
 
 The crowd's long-term spectrum follows the real clips' (flat 150 Hz-1.5 kHz, about 12 dB per
 octave down either side, band-limited near 16 kHz as the codec does; median frame centroid
@@ -34,6 +46,7 @@ to a microphone near the court over the speed of sound. Both are off by default.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import tempfile
@@ -42,6 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import av
 import numpy as np
 import soundfile as sf
 from scipy import signal
@@ -165,8 +179,9 @@ class AudioParams:
     +-`crowd_spread_db`. A reference hit (flat, 30 m/s, near player) peaks `hit_over_crowd_db`
     above the crowd RMS, every hit varies by `hit_sd_db`, the far player's by
     `far_attenuation_db` less, and a fraction `faint_hit_fraction` of hits is another
-    `faint_hit_db` down, nearly inaudible under the crowd as some real hits are. Bounces sit
-    `bounce_db` above their own level (`bounce_sound` is already about 10 dB under a hit);
+    `faint_hit_db` down (a mishit, or one the crowd's noise buries; a broadcast microphone
+    hears nearly all). Bounces sit `bounce_db` above their own level (`bounce_sound` is
+    already about 8 dB under a hit);
     squeaks come at `squeak_rate_hz` during play. Applause peaks near `applause_dbfs` RMS,
     commentary talks at `commentary_dbfs` RMS (6 dB lower over play, which it talks over in a
     share `commentary_over_play` of points) and the umpire calls at `umpire_dbfs` peak (line
@@ -183,11 +198,11 @@ class AudioParams:
     crowd_dbfs: float = -41.0
     crowd_spread_db: float = 3.0
     crowd_hush_db: float = 4.0
-    hit_over_crowd_db: float = 28.0
-    hit_sd_db: float = 5.0
+    hit_over_crowd_db: float = 30.0
+    hit_sd_db: float = 4.0
     far_attenuation_db: float = 5.0
-    faint_hit_fraction: float = 0.12
-    faint_hit_db: float = 18.0
+    faint_hit_fraction: float = 0.03
+    faint_hit_db: float = 10.0
     bounce_db: float = 0.0
     squeak_rate_hz: float = 0.25
     applause_dbfs: float = -27.0
@@ -257,7 +272,7 @@ class PlayerTimbre:
     mode_hz: tuple[float, ...] = (560.0, 1100.0, 1750.0)
     mode_decay_s: tuple[float, ...] = (0.004, 0.003, 0.002)
     mode_gain: tuple[float, ...] = (1.0, 0.5, 0.3)
-    transient_hz: float = 3500.0
+    transient_hz: float = 8000.0
     thump_hz: float = 330.0
 
     def __post_init__(self) -> None:
@@ -287,7 +302,7 @@ class PlayerTimbre:
                 rng.uniform(0.0012, 0.003),
             ),
             mode_gain=(1.0, rng.uniform(0.3, 0.7), rng.uniform(0.15, 0.45)),
-            transient_hz=rng.uniform(2500.0, 7000.0),
+            transient_hz=rng.uniform(3000.0, 8000.0),
             thump_hz=rng.uniform(250.0, 420.0),
         )
 
@@ -302,6 +317,52 @@ def _decaying_noise(rng, n: int, tau_s: float, sample_rate: int) -> np.ndarray:
     return rng.standard_normal(n) * np.exp(-t / tau_s)
 
 
+def _contact_noise(
+    rng: np.random.Generator, n: int, rise_s: float, tau_s: float, sample_rate: int
+) -> np.ndarray:
+    """Noise that builds up over `rise_s` (the ball on the strings or the court, 1-5 ms) and
+    then decays with time constant `tau_s`: `(n,)`, unit peak. Real broadcast hits rise some
+    20 dB over 2-8 ms, not within a sample: in the shared ATP clips the energy of the 1 ms
+    after a hit's onset is only 11-13 dB (median) over that of the 5 ms before it."""
+    t = np.arange(n) / sample_rate
+    x = rng.standard_normal(n) * np.exp(-np.maximum(t - rise_s, 0.0) / tau_s)
+    x *= _build_up(rise_s, n, sample_rate)
+    return x / (np.max(np.abs(x)) + 1e-12)
+
+
+def _build_up(rise_s: float, n: int, sample_rate: int) -> np.ndarray:
+    """1 - exp(-3 t / rise_s): `(n,)`, 95 % of the way up after `rise_s`. It leaves zero at
+    once (a tenth of the way up within 4 % of `rise_s`), so a sound still starts at its event
+    time to well under a millisecond, however slowly it builds."""
+    return -np.expm1(-3.0 * np.arange(n) / (rise_s * sample_rate))
+
+
+def _room_answer(
+    rng: np.random.Generator, direct: np.ndarray, sample_rate: int, decay_s: float
+) -> np.ndarray:
+    """What a stadium adds to a sound `direct` `(n,)`: `(n,)`.
+
+    A few early reflections (the court, the stands, the umpire's chair: 3-40 ms later, 8-18
+    dB down, duller than the direct sound) and a diffuse tail of decaying noise (`decay_s`
+    time constant) over 300 Hz-8 kHz, some 20 dB under the peak. On the real broadcasts a
+    hit stays above the crowd for 20-200 ms (median 70 ms at 3-9 kHz), though it falls 20
+    dB within about 10 ms: the direct sound is short, the room is not.
+    """
+    n = len(direct)
+    out = np.zeros(n)
+    for _ in range(int(rng.integers(2, 6))):
+        delay = int(rng.uniform(0.003, 0.04) * sample_rate)
+        if delay < n:
+            echo = _filter(direct[: n - delay], "lowpass", rng.uniform(2500.0, 9000.0), sample_rate)
+            out[delay:] += _db(rng.uniform(-18.0, -8.0)) * echo
+    tail = _decaying_noise(rng, n, decay_s, sample_rate)
+    tail = _filter(tail, "bandpass", (300.0, rng.uniform(4000.0, 9000.0)), sample_rate)
+    tail *= _attack(int(rng.uniform(0.002, 0.008) * sample_rate), n)
+    peak = np.max(np.abs(direct)) + 1e-12
+    tail *= peak * _db(rng.uniform(-26.0, -17.0)) / (np.max(np.abs(tail)) + 1e-12)
+    return out + tail
+
+
 def hit_sound(
     rng: np.random.Generator,
     sample_rate: int = SAMPLE_RATE,
@@ -309,11 +370,13 @@ def hit_sound(
     shot: str = "flat",
     timbre: PlayerTimbre | None = None,
 ) -> np.ndarray:
-    """One racket hit, starting at index 0: `(n,)` float32, about 0.25 s long.
+    """One racket hit as a broadcast microphone hears it, starting at index 0: `(n,)` float32,
+    0.25 s long.
 
-    A sharp broadband click (the impact, under a millisecond) over the damped string and frame
-    modes of `timbre` and the ball's low thump, with a faint stadium tail. Faster and flatter
-    shots are louder and brighter. A flat 30 m/s hit peaks at 1.0; others scale from there.
+    A sharp broadband click (the impact, under a millisecond, reaching up to 5-15 kHz) over
+    the damped string and frame modes of `timbre` and the ball's low thump, followed by the
+    stadium's reflections and tail (`_room_answer`). Faster and flatter shots are louder and
+    brighter. A flat 30 m/s hit peaks at 1.0; others scale from there.
     """
     sample_rate = _check_sample_rate(sample_rate)
     speed = _check_positive("speed", speed)
@@ -326,34 +389,29 @@ def hit_sound(
     t = np.arange(n) / sample_rate
 
     click_hz = timbre.transient_hz * brightness * np.clip(speed_ratio, 0.5, 2.0) ** 0.4
-    click = _decaying_noise(rng, n, rng.uniform(0.0004, 0.0009), sample_rate)
+    rise_s = rng.uniform(0.001, 0.008)
+    click = _contact_noise(rng, n, rise_s, rng.uniform(0.0005, 0.0014), sample_rate)
     click = _filter(
         _filter(click, "lowpass", click_hz, sample_rate), "highpass", 150.0, sample_rate
     )
-    click /= np.max(np.abs(click[: int(0.003 * sample_rate)])) + 1e-12
+    click /= np.max(np.abs(click[: int(rise_s * sample_rate) + int(0.003 * sample_rate)])) + 1e-12
 
+    # The strings, frame and ball ring down from when the ball leaves the strings.
+    after = np.maximum(t - rise_s, 0.0)
     modes = np.zeros(n)
     for hz, tau, g in zip(timbre.mode_hz, timbre.mode_decay_s, timbre.mode_gain, strict=True):
         f = hz * rng.uniform(0.97, 1.03)
         modes += (
-            g * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi)) * np.exp(-t / (tau * ring))
+            g
+            * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+            * np.exp(-after / (tau * ring))
         )
     modes /= np.max(np.abs(modes)) + 1e-12
 
     thump_tau = rng.uniform(0.0015, 0.003)
     thump = np.sin(2 * np.pi * timbre.thump_hz * rng.uniform(0.95, 1.05) * t) * np.exp(
-        -t / thump_tau
+        -after / thump_tau
     )
-
-    # The stadium answers every hit with a faint, duller tail; its level and length vary with
-    # the venue and where the microphones are (real hits ring 4-35 ms down to -20 dB).
-    tail = _filter(
-        _decaying_noise(rng, n, rng.uniform(0.02, 0.08), sample_rate),
-        "lowpass",
-        1500.0,
-        sample_rate,
-    )
-    tail *= _db(rng.uniform(-34.0, -22.0)) / (np.std(tail[: int(0.01 * sample_rate)]) + 1e-12)
 
     brush = 0.0
     if shot in ("topspin", "slice"):
@@ -362,14 +420,14 @@ def hit_sound(
             _decaying_noise(rng, n, 0.003, sample_rate), "bandpass", (1500.0, 6000.0), sample_rate
         )
 
-    x = (
-        rng.uniform(0.6, 1.3) * click
-        + rng.uniform(0.5, 0.8) * modes
-        + rng.uniform(0.4, 0.7) * thump
-        + tail
+    direct = (
+        rng.uniform(0.6, 1.1) * click
+        + rng.uniform(0.6, 1.0) * modes
+        + rng.uniform(0.5, 0.9) * thump
         + brush
     )
-    x *= _attack(max(2, int(0.0002 * sample_rate)), n)
+    direct *= _build_up(rise_s, n, sample_rate)
+    x = direct + _room_answer(rng, direct, sample_rate, rng.uniform(0.015, 0.06))
     x *= _attack(int(0.02 * sample_rate), n)[::-1]  # the tail fades out instead of stopping
     x /= np.max(np.abs(x)) + 1e-12
     level_db = gain_db + 14.0 * math.log10(speed_ratio)
@@ -377,27 +435,44 @@ def hit_sound(
 
 
 def bounce_sound(
-    rng: np.random.Generator, sample_rate: int = SAMPLE_RATE, speed: float = 15.0
+    rng: np.random.Generator,
+    sample_rate: int = SAMPLE_RATE,
+    speed: float = 15.0,
+    brightness: float = 1.0,
 ) -> np.ndarray:
-    """One ball bounce on a hard court, starting at index 0: `(n,)` float32, 0.12 s long.
+    """One ball bounce on the court, starting at index 0: `(n,)` float32, 0.12 s long.
 
-    Duller and lower than a hit (a low-passed thud with a 150-400 Hz ring) and softer: a 15 m/s
-    bounce peaks about 10 dB below a reference hit.
+    The ball slapping the court: a click as sharp as a hit's (near a microphone a bounce on
+    the real broadcasts is as bright as a hit), a low-passed thud and the ball's own 150-400
+    Hz ring, with the room's answer; no string or frame modes, which is what a hit has and a
+    bounce has not. `brightness` in (0, 1] scales the click's cut-off (distant bounces are
+    duller). Softer than a hit: a 15 m/s bounce peaks about 8 dB below a reference hit.
     """
     sample_rate = _check_sample_rate(sample_rate)
     speed = _check_positive("speed", speed)
+    if not (math.isfinite(brightness) and 0.0 < brightness <= 1.0):
+        raise ValueError(f"brightness must be in (0, 1], got {brightness}")
     n = int(0.12 * sample_rate)
     t = np.arange(n) / sample_rate
+    rise_s = rng.uniform(0.0008, 0.004)
+    click = _contact_noise(rng, n, rise_s, rng.uniform(0.0003, 0.0008), sample_rate)
+    click = _filter(click, "lowpass", brightness * rng.uniform(5000.0, 12000.0), sample_rate)
+    click = _filter(click, "highpass", 200.0, sample_rate)
+    click /= np.max(np.abs(click)) + 1e-12
     thud = _decaying_noise(rng, n, rng.uniform(0.0008, 0.0016), sample_rate)
     thud = _filter(thud, "lowpass", rng.uniform(900.0, 1600.0), sample_rate, order=4)
     thud /= np.max(np.abs(thud)) + 1e-12
     ring = np.sin(2 * np.pi * rng.uniform(150.0, 400.0) * t) * np.exp(
         -t / rng.uniform(0.002, 0.004)
     )
-    x = thud + rng.uniform(0.5, 0.9) * ring
-    x *= _attack(max(2, int(0.0005 * sample_rate)), n)
+    direct = (
+        rng.uniform(0.6, 1.3) * click + rng.uniform(0.6, 1.0) * thud + rng.uniform(0.3, 0.6) * ring
+    )
+    direct *= _build_up(rise_s, n, sample_rate)
+    x = direct + _room_answer(rng, direct, sample_rate, rng.uniform(0.008, 0.03))
+    x *= _attack(int(0.015 * sample_rate), n)[::-1]
     x /= np.max(np.abs(x)) + 1e-12
-    level_db = -10.0 + 12.0 * math.log10(speed / 15.0) + rng.normal(0.0, 1.5)
+    level_db = -8.0 + 12.0 * math.log10(speed / 15.0) + rng.normal(0.0, 1.5)
     return (x * _db(level_db)).astype(np.float32)
 
 
@@ -755,6 +830,36 @@ def _check_script(script: Any) -> None:
         raise ValueError("script.events.t must be finite")
 
 
+def _hit_level_db(
+    rng: np.random.Generator, params: AudioParams, crowd_db: float, far: bool, sound: np.ndarray
+) -> float:
+    """The gain (dB) that puts one `hit_sound` into a track whose crowd is at `crowd_db`.
+
+    The one level model of hits, shared by the match track and the training clips: the
+    reference hit `hit_over_crowd_db` over the crowd, spread by `hit_sd_db`, the far player
+    `far_attenuation_db` down, a few faint ones, and no peak above the broadcast's ceiling.
+    """
+    level = crowd_db + params.hit_over_crowd_db + rng.normal(0.0, params.hit_sd_db)
+    level -= params.far_attenuation_db if far else 0.0
+    if rng.random() < params.faint_hit_fraction:
+        level -= params.faint_hit_db * rng.uniform(0.8, 1.2)
+    # Broadcast mixes ride the hits below full scale (the real clips peak near -6 dBFS).
+    peak_db = 20.0 * math.log10(float(np.max(np.abs(sound))) + 1e-12)
+    return min(level, HIT_PEAK_CEILING_DBFS - peak_db)
+
+
+def _bounce(
+    rng: np.random.Generator, params: AudioParams, crowd_db: float, far: bool, speed: float, sr: int
+) -> np.ndarray:
+    """One bounce at its level in a track whose crowd is at `crowd_db`: `(n,)` (the bounce
+    model shared by the match track and the training clips). Bounces on the far half are
+    quieter and duller; near ones are as bright as hits."""
+    brightness = rng.uniform(0.3, 0.7) if far else rng.uniform(0.7, 1.0)
+    level = crowd_db + params.hit_over_crowd_db + params.bounce_db
+    level += rng.normal(0.0, params.hit_sd_db) - (params.far_attenuation_db if far else 0.0)
+    return bounce_sound(rng, sr, speed, brightness) * _db(level)
+
+
 def _render_hits(script, n, sr, rng, params, crowd_db) -> np.ndarray:
     out = np.zeros((n, 2), dtype=np.float32)
     events = script.events
@@ -764,18 +869,11 @@ def _render_hits(script, n, sr, rng, params, crowd_db) -> np.ndarray:
     timbres = [PlayerTimbre.sample(rng), PlayerTimbre.sample(rng)]
     who = _player_identities(script, hits)
     times = event_audio_times(hits, params)
-    ref_db = crowd_db + params.hit_over_crowd_db
     for (_, row), person, t in zip(hits.iterrows(), who, times, strict=True):
         speed = float(row["speed"]) if np.isfinite(row["speed"]) and row["speed"] > 0 else 25.0
         shot = row["shot"] if row["shot"] in _SHOT_PROFILES else ""
         sound = hit_sound(rng, sr, speed, shot, timbres[person])
-        level = ref_db + rng.normal(0.0, params.hit_sd_db)
-        level -= params.far_attenuation_db if row["player"] == "far" else 0.0
-        faint = rng.random() < params.faint_hit_fraction
-        level -= params.faint_hit_db * rng.uniform(0.8, 1.2) if faint else 0.0
-        # Broadcast mixes ride the hits below full scale (the real clips peak near -6 dBFS).
-        peak_db = 20.0 * math.log10(float(np.max(np.abs(sound))) + 1e-12)
-        level = min(level, HIT_PEAK_CEILING_DBFS - peak_db)
+        level = _hit_level_db(rng, params, crowd_db, row["player"] == "far", sound)
         pan = 0.6 * float(np.nan_to_num(row["x"])) / 5.5
         _add(out, int(round(t * sr)), _stereo(sound * _db(level), pan))
     return out
@@ -785,15 +883,11 @@ def _render_bounces(script, n, sr, rng, params, crowd_db) -> np.ndarray:
     out = np.zeros((n, 2), dtype=np.float32)
     events = script.events
     bounces = events[events["kind"] == "bounce"]
-    ref_db = crowd_db + params.hit_over_crowd_db + params.bounce_db
     for (_, row), t in zip(bounces.iterrows(), event_audio_times(bounces, params), strict=True):
         speed = float(row["speed"]) if np.isfinite(row["speed"]) and row["speed"] > 0 else 15.0
         far = float(np.nan_to_num(row["y"])) > 0
-        level = (
-            ref_db + rng.normal(0.0, params.hit_sd_db) - (params.far_attenuation_db if far else 0.0)
-        )
         pan = 0.6 * float(np.nan_to_num(row["x"])) / 5.5
-        _add(out, int(round(t * sr)), _stereo(bounce_sound(rng, sr, speed) * _db(level), pan))
+        _add(out, int(round(t * sr)), _stereo(_bounce(rng, params, crowd_db, far, speed, sr), pan))
     return out
 
 
@@ -1097,63 +1191,40 @@ class HitClip(NamedTuple):
     onset_s: float | None
 
 
-def _peak_energy(x: np.ndarray, sample_rate: int) -> float:
-    w = max(int(0.005 * sample_rate), 1)
-    return float(np.max(np.convolve(x.astype(np.float64) ** 2, np.ones(w) / w, "valid")))
-
-
-def _clip_background(rng: np.random.Generator, kind: str, n: int, sample_rate: int) -> np.ndarray:
-    """`(n,)` background of one kind at unit-ish RMS (silence: a faint hiss)."""
+def _clip_background(
+    rng: np.random.Generator,
+    kind: str,
+    n: int,
+    sample_rate: int,
+    params: AudioParams,
+    crowd_db: float,
+) -> np.ndarray:
+    """`(n, 2)` of a match track's non-event sound at its match level, as `render_audio`
+    mixes it: "play" (the hushed crowd, now and then commentary over it), "crowd" (between
+    points), "speech" (commentary between points), "applause" (after a point) or "silence"
+    (a muted feed's faint hiss)."""
     dur = n / sample_rate
-    if kind == "crowd":
-        x = crowd_ambience(rng, dur, sample_rate)[:, 0]
-    elif kind == "speech":
+    if kind == "silence":
+        hiss = _filter(rng.standard_normal(n), "lowpass", 4000.0, sample_rate)
+        hiss *= _db(rng.uniform(-75.0, -60.0)) / (np.std(hiss) + 1e-12)
+        return np.stack([hiss, hiss], axis=1)
+    hush = [(-1.0, dur + 1.0)] if kind == "play" else []
+    x = crowd_ambience(rng, dur, sample_rate, hush_spans=hush, hush_db=params.crowd_hush_db)
+    x = x.astype(np.float64) * (_db(crowd_db) / 0.1)
+    talk = kind == "speech" or (kind == "play" and rng.random() < params.commentary_over_play)
+    if talk:
         # A window of a longer stretch of talk, one with more speech in it than most.
         long = speech_noise(rng, max(2.0, 4 * dur), sample_rate, pauses=False).astype(np.float64)
         csum = np.concatenate([[0.0], np.cumsum(long**2)])
         starts = np.arange(0, len(long) - n + 1, max(n // 8, 1))
         energy = csum[starts + n] - csum[starts]
         start = int(rng.choice(starts[energy >= np.median(energy)]))
-        x = long[start : start + n]
-    elif kind == "applause":
-        x = applause(rng, dur, sample_rate, n_clappers=int(rng.integers(20, 200)), swell=False)[
-            :, 0
-        ]
-    elif kind == "silence":
-        x = 0.01 * _filter(rng.standard_normal(n), "lowpass", 4000.0, sample_rate)
-    else:
-        raise ValueError(f"unknown background kind {kind!r}")
-    return x / (np.sqrt(np.mean(x**2)) + 1e-12)
-
-
-def _background_mix(rng: np.random.Generator, n: int, sample_rate: int) -> np.ndarray:
-    """A crowd bed, sometimes with commentary or applause on top, at -55..-28 dBFS RMS."""
-    x = _clip_background(rng, "crowd", n, sample_rate)
-    extra = rng.choice(["", "speech", "applause", "silence"], p=[0.45, 0.3, 0.15, 0.1])
-    if extra == "silence":
-        x *= 0.05
-    elif extra:
-        x = x + _db(rng.uniform(-6.0, 6.0)) * _clip_background(rng, str(extra), n, sample_rate)
-    return (x / (np.sqrt(np.mean(x**2)) + 1e-12)) * _db(rng.uniform(-55.0, -28.0))
-
-
-def _non_hit_clip(rng: np.random.Generator, kind: str, n: int, sample_rate: int) -> np.ndarray:
-    if kind in ("crowd", "speech", "applause", "silence"):
-        x = _clip_background(rng, kind, n, sample_rate)
-        level = rng.uniform(-70.0, -55.0) if kind == "silence" else rng.uniform(-45.0, -20.0)
-        return x * _db(level)
-    x = _background_mix(rng, n, sample_rate)
-    sound = (
-        bounce_sound(rng, sample_rate, rng.uniform(8.0, 30.0))
-        if kind == "bounce"
-        else squeak_sound(rng, sample_rate)
-    )
-    start = int(rng.uniform(0.0, 0.6) * n)
-    bg = np.mean(x**2) + 1e-20
-    target = _db(rng.uniform(0.0, 30.0)) ** 2 * bg
-    sound = sound * np.sqrt(target / (_peak_energy(sound, sample_rate) + 1e-20))
-    m = min(len(sound), n - start)
-    x[start : start + m] += sound[:m]
+        level = params.commentary_dbfs - (6.0 if kind == "play" else 0.0) + rng.normal(0.0, 1.5)
+        x += (long[start : start + n] * (_db(level) / 0.1))[:, None]
+    if kind == "applause":
+        clap = applause(rng, dur, sample_rate, n_clappers=int(rng.integers(30, 150)), swell=False)
+        level = params.applause_dbfs + rng.uniform(-7.0, 0.0) + rng.normal(0.0, 2.0)
+        x += clap * (_db(level) / 0.1)
     return x
 
 
@@ -1165,22 +1236,284 @@ def _write_wav(path: Path, x: np.ndarray, sample_rate: int) -> None:
     os.replace(tmp, path)
 
 
+@dataclass(frozen=True)
+class ClipVariety:
+    """How much the training clips vary beyond the match track's own model.
+
+    A detector trained only on the renderer's sounds learns the renderer, so every clip also
+    goes through what a real broadcast does and the renderer may not: the AAC codec at a
+    random `codec_kbps` bit rate (stereo, drawn per clip; the real clips are 128-196 kbps,
+    the match writer's default is 128), whose pre-echo puts energy just before an attack.
+    A share `smear_fraction` of hits and bounces has its attack smeared (a raised-cosine
+    rise over `smear_ms`, then a short low-pass of the direct sound: real attacks rise some
+    5-10 dB less steeply than the renderer's); a share `eq_fraction` of clips is coloured by
+    random shelves and a peak of up to `eq_db`; every clip's level moves by `level_db`; and
+    a share `loud_crowd_fraction` has a louder, unhushed crowd, `loud_crowd_db` up (the
+    real clips' hits stand only 11-13 dB over their crowd). A share `long_tail_fraction` of
+    hits and bounces rings on in a livelier stadium (the real hits stay 10-15 dB over the
+    crowd for 150 ms and more, the renderer's for some 40 ms; this tail gets a few dB of
+    that, and a louder one measured worse: see `_long_tail`), and a share `grunt_fraction`
+    of hits has the player's grunt 0-100 ms after it (as many `none` clips have a lone one,
+    so that a voice is no sign of a hit). Hits and non-hits get the same treatment, so none
+    of it tells one from the other. A share `lead_in_fraction` of hits and bounces has
+    sound rising over the 5-30 ms before the onset (many real hits do: the swing, the shoes,
+    a coarser coding upstream), and a share `recode_fraction` of clips is coded twice (a
+    contribution feed re-encoded for distribution). `ClipVariety.none()` switches it off.
+    """
+
+    codec_kbps: tuple[float, float] | None = (96.0, 192.0)
+    smear_fraction: float = 0.5
+    smear_ms: tuple[float, float] = (1.0, 8.0)
+    eq_fraction: float = 0.7
+    eq_db: float = 6.0
+    level_db: tuple[float, float] = (-8.0, 4.0)
+    loud_crowd_fraction: float = 0.35
+    loud_crowd_db: tuple[float, float] = (6.0, 14.0)
+    long_tail_fraction: float = 0.5
+    grunt_fraction: float = 0.3
+    # Off by default: with 0.4 and 0.3 (model m7 of issue 4) the real clips gained nothing
+    # (2 of 10 verified hits either way) and the held-out matches lost (F1 0.889, not 0.921).
+    lead_in_fraction: float = 0.0
+    recode_fraction: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "smear_fraction",
+            "eq_fraction",
+            "loud_crowd_fraction",
+            "long_tail_fraction",
+            "grunt_fraction",
+            "lead_in_fraction",
+            "recode_fraction",
+        ):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"ClipVariety.{name} must be in [0, 1], got {getattr(self, name)}")
+        if not (math.isfinite(self.eq_db) and 0.0 <= self.eq_db <= 24.0):
+            raise ValueError(f"ClipVariety.eq_db must be in [0, 24] dB, got {self.eq_db}")
+        ranges = {
+            "smear_ms": (self.smear_ms, 0.0, 50.0),
+            "level_db": (self.level_db, -40.0, 20.0),
+            "loud_crowd_db": (self.loud_crowd_db, 0.0, 40.0),
+        }
+        if self.codec_kbps is not None:
+            ranges["codec_kbps"] = (self.codec_kbps, 32.0, 512.0)
+        for name, (pair, lo, hi) in ranges.items():
+            a = np.asarray(pair, dtype=np.float64)
+            if a.shape != (2,) or not np.all(np.isfinite(a)) or not lo <= a[0] <= a[1] <= hi:
+                raise ValueError(
+                    f"ClipVariety.{name} must be (low, high) with {lo} <= low <= high <= {hi}, "
+                    f"got {pair!r}"
+                )
+
+    @classmethod
+    def none(cls) -> ClipVariety:
+        """Clips exactly as the match track's model makes them (no codec, no extra variety)."""
+        return cls(
+            codec_kbps=None,
+            smear_fraction=0.0,
+            eq_fraction=0.0,
+            level_db=(0.0, 0.0),
+            loud_crowd_fraction=0.0,
+            long_tail_fraction=0.0,
+            grunt_fraction=0.0,
+            lead_in_fraction=0.0,
+            recode_fraction=0.0,
+        )
+
+
+def aac_round_trip(x: np.ndarray, sample_rate: int, bit_rate: int) -> np.ndarray:
+    """`x` `(N, 2)` or `(N,)` float through an AAC encode and decode (PyAV, in memory, the
+    codec the match writer and real broadcasts use): the same shape, float32, time-aligned
+    (the MP4 container's edit list drops the encoder's priming samples)."""
+    sample_rate = _check_sample_rate(sample_rate)
+    if isinstance(bit_rate, bool) or not isinstance(bit_rate, int | np.integer):
+        raise ValueError(f"bit_rate must be an int (bit/s), got {bit_rate!r}")
+    if not 16000 <= bit_rate <= 512000:
+        raise ValueError(f"bit_rate must be in [16000, 512000] bit/s, got {bit_rate}")
+    arr = np.asarray(x, dtype=np.float32)
+    mono = arr.ndim == 1
+    stereo = np.stack([arr, arr], axis=1) if mono else arr
+    if stereo.ndim != 2 or stereo.shape[1] != 2 or len(stereo) == 0:
+        raise ValueError(f"x must be (N,) or (N, 2) with N > 0, got shape {arr.shape}")
+    if not np.all(np.isfinite(stereo)):
+        raise ValueError("x must be finite")
+    buf = io.BytesIO()
+    with av.open(buf, "w", format="mp4") as container:
+        stream = container.add_stream("aac", rate=sample_rate, layout="stereo")
+        stream.bit_rate = int(bit_rate)
+        for pos in range(0, len(stereo), 1024):
+            block = np.ascontiguousarray(stereo[pos : pos + 1024].T)
+            frame = av.AudioFrame.from_ndarray(block, format="fltp", layout="stereo")
+            frame.sample_rate, frame.pts = sample_rate, pos
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    buf.seek(0)
+    with av.open(buf) as container:
+        y = np.concatenate([f.to_ndarray() for f in container.decode(audio=0)], axis=1).T
+    out = np.zeros_like(stereo)
+    m = min(len(out), len(y))
+    out[:m] = y[:m]
+    return out[:, 0].copy() if mono else out
+
+
+def _smear(rng: np.random.Generator, sound: np.ndarray, sr: int, smear_ms) -> np.ndarray:
+    """A softer attack: a raised-cosine rise, and the first 20 ms (the direct sound, not the
+    room's answer) low-passed a little, as a distant or off-axis microphone hears it."""
+    rise = int(rng.uniform(*smear_ms) * 1e-3 * sr)
+    y = sound * _attack(rise, len(sound))
+    head = min(len(y), int(0.02 * sr))
+    dull = _filter(y, "lowpass", rng.uniform(2500.0, 7000.0), sr)
+    fade = np.ones(len(y))
+    fade[:head] = 0.0
+    fade[head : head + head] = np.linspace(0.0, 1.0, len(fade[head : head + head]))
+    mix = rng.uniform(0.3, 1.0)
+    return (1 - mix * (1 - fade)) * y + mix * (1 - fade) * dull
+
+
+def _long_tail(rng: np.random.Generator, sound: np.ndarray, sr: int) -> np.ndarray:
+    """`sound` `(n,)` with a livelier stadium's tail added (decaying noise, 40-200 ms time
+    constant, its peak 10-22 dB under the sound's), lengthened to hold it: `(max(n, 0.5 s),)`."""
+    m = max(len(sound), int(0.5 * sr))
+    tail = _decaying_noise(rng, m, rng.uniform(0.04, 0.2), sr)
+    tail = _filter(tail, "bandpass", (rng.uniform(150.0, 400.0), rng.uniform(3000.0, 9000.0)), sr)
+    tail *= _attack(int(rng.uniform(0.003, 0.02) * sr), m)
+    # Peak-relative, so its RMS starts some 12 dB lower still. (Set by its first 10 ms RMS
+    # instead, as loud as the real tails look, it measured worse on both the held-out matches,
+    # F1 0.871, and the real clips, 1 of 10: model m8 of issue 4.)
+    tail *= np.max(np.abs(sound)) * _db(rng.uniform(-22.0, -10.0)) / (np.max(np.abs(tail)) + 1e-12)
+    tail[: len(sound)] += sound
+    return tail
+
+
+def _lead_in(rng: np.random.Generator, sound: np.ndarray, sr: int) -> tuple[np.ndarray, int]:
+    """`sound` `(n,)` with a swell of its own band-limited noise over the 5-30 ms before it
+    (8-22 dB under its peak): `(m + n,)` and m, the samples put in front."""
+    m = int(rng.uniform(0.005, 0.03) * sr)
+    swell = _filter(rng.standard_normal(m), "bandpass", (300.0, rng.uniform(3000.0, 9000.0)), sr)
+    swell *= np.exp(rng.uniform(2.0, 5.0) * (np.arange(m) / m - 1.0))
+    swell *= np.max(np.abs(sound)) * _db(rng.uniform(-22.0, -8.0)) / (np.max(np.abs(swell)) + 1e-12)
+    return np.concatenate([swell, sound]), m
+
+
+def _grunt(rng: np.random.Generator, sr: int) -> np.ndarray:
+    """A player's grunt or shout: one loud vowel of 0.12-0.45 s, falling in pitch. Unit peak."""
+    voice = Voice(rng.uniform(140.0, 350.0), rng.uniform(0.9, 1.25), rng.uniform(0.6, 0.95))
+    f0 = voice.f0_hz
+    return _syllable(rng, voice, rng.uniform(0.12, 0.45), f0, sr, False, f0 * rng.uniform(0.6, 0.9))
+
+
+def _random_eq(rng: np.random.Generator, x: np.ndarray, sr: int, eq_db: float) -> np.ndarray:
+    """`(n, 2)` coloured by a low shelf, a high shelf and one peak, each up to +-`eq_db`
+    (the broadcast's microphones and mixing desk, which differ from one venue to the next)."""
+    y = x
+    for kind, hz in (("low", rng.uniform(150.0, 600.0)), ("high", rng.uniform(2000.0, 8000.0))):
+        g = _db(rng.uniform(-eq_db, eq_db)) - 1.0
+        y = y + g * _filter(y, "lowpass" if kind == "low" else "highpass", hz, sr)
+    centre = rng.uniform(300.0, 6000.0)
+    band = _filter(y, "bandpass", (centre / 1.4, centre * 1.4), sr)
+    return y + (_db(rng.uniform(-eq_db, eq_db)) - 1.0) * band
+
+
+def _clip(
+    rng: np.random.Generator,
+    kind: str,
+    n: int,
+    sample_rate: int,
+    params: AudioParams,
+    onset: int,
+    variety: ClipVariety,
+) -> np.ndarray:
+    """One training clip `(n,)` mono, cut from a match track as `render_audio` would make it:
+    a hit (at sample `onset`), a bounce, a squeak, or one of `_clip_background`'s kinds;
+    then `variety`'s codec, attacks, colour and level."""
+    crowd_db = params.crowd_dbfs + rng.uniform(-params.crowd_spread_db, params.crowd_spread_db)
+    event = kind in ("hit", "bounce", "squeak")
+    bg_kind = "play" if event else kind
+    bg_db = crowd_db
+    if bg_kind in ("play", "crowd") and rng.random() < variety.loud_crowd_fraction:
+        # A loud venue: the crowd over play as loud as between points and then some.
+        bg_kind, bg_db = "crowd", crowd_db + rng.uniform(*variety.loud_crowd_db)
+    x = _clip_background(rng, bg_kind, n, sample_rate, params, bg_db)
+    pan = rng.uniform(-0.6, 0.6)
+    far = bool(rng.random() < 0.5)
+
+    def soften(s: np.ndarray) -> np.ndarray:
+        if rng.random() < variety.smear_fraction:
+            return _smear(rng, s, sample_rate, variety.smear_ms)
+        return s
+
+    if kind == "hit":
+        shot = str(rng.choice(SHOTS[:4], p=[0.2, 0.4, 0.2, 0.2]))
+        speed = rng.uniform(40.0, 60.0) if shot == "serve" else rng.uniform(12.0, 40.0)
+        sound = hit_sound(rng, sample_rate, speed, shot, PlayerTimbre.sample(rng))
+        sound = soften(sound * _db(_hit_level_db(rng, params, crowd_db, far, sound)))
+        # The ball lands 0.3-0.7 s either side of a hit: in a long clip, a bounce may be in it.
+        gap = int(rng.uniform(0.3, 0.7) * sample_rate) * (1 if rng.random() < 0.5 else -1)
+        if 0 <= onset + gap < n - int(0.01 * sample_rate):
+            bounce = _bounce(rng, params, crowd_db, not far, rng.uniform(8.0, 30.0), sample_rate)
+            _add(x, onset + gap, _stereo(soften(bounce), rng.uniform(-0.6, 0.6)))
+    elif kind == "bounce":
+        sound = soften(_bounce(rng, params, crowd_db, far, rng.uniform(8.0, 30.0), sample_rate))
+    elif kind == "squeak":
+        sound = squeak_sound(rng, sample_rate) / 0.2 * _db(crowd_db + rng.uniform(8.0, 22.0))
+    if event:
+        lead = 0
+        if kind != "squeak" and rng.random() < variety.long_tail_fraction:
+            sound = _long_tail(rng, sound, sample_rate)
+        # (No draw when off, so that clips with and without the option otherwise agree.)
+        if (
+            kind != "squeak"
+            and variety.lead_in_fraction > 0
+            and rng.random() < variety.lead_in_fraction
+        ):
+            sound, lead = _lead_in(rng, sound, sample_rate)
+        _add(x, onset - lead, _stereo(sound, pan))
+    # A grunt after a hit; as often in non-hits (a lone one, anywhere), so it tells nothing.
+    if rng.random() < variety.grunt_fraction and kind != "silence":
+        peak_db = crowd_db + params.hit_over_crowd_db + rng.uniform(-14.0, -2.0)
+        if kind == "hit":
+            at = onset + int(rng.uniform(0.0, 0.1) * sample_rate)
+        else:
+            at = int(rng.uniform(0.0, 0.9) * n)
+        _add(x, at, _stereo(_grunt(rng, sample_rate) * _db(peak_db), pan))
+    if rng.random() < variety.eq_fraction:
+        x = _random_eq(rng, x, sample_rate, variety.eq_db)
+    x = x * _db(rng.uniform(*variety.level_db))
+    y = _broadcast_chain(x.astype(np.float32), sample_rate, params.broadcast_lowpass_hz)
+    if variety.codec_kbps is not None:
+        kbps = rng.uniform(*variety.codec_kbps)
+        y = aac_round_trip(y, sample_rate, int(round(kbps / 8.0)) * 8000)
+        if variety.recode_fraction > 0 and rng.random() < variety.recode_fraction:
+            kbps = rng.uniform(*variety.codec_kbps)
+            y = aac_round_trip(y, sample_rate, int(round(kbps / 8.0)) * 8000)
+    return y.mean(axis=1)
+
+
 def write_hit_clips(
     out_dir: str | os.PathLike,
     n_hits: int,
     n_non_hits: int,
     seed: int | np.random.Generator,
-    clip_s: float = 0.2,
+    clip_s: float = 0.4,
     sample_rate: int = SAMPLE_RATE,
+    params: AudioParams | None = None,
+    variety: ClipVariety | None = None,
 ) -> Path:
     """Labelled training clips for the audio hit detector; returns `out_dir` as a Path.
 
     Writes `clip_00000.wav`... (16-bit PCM mono, in shuffled order so names tell nothing) and
-    `labels.csv` with columns `file,label,onset_s`: `hit` clips hold one racket hit starting
-    at `onset_s` over crowd, commentary or applause, 0-35 dB over it (some barely audible);
-    `none` clips hold bounces, squeaks, crowd, speech, applause or near silence (empty
-    onset). The clips are written first and labels.csv last by rename, so a reader never sees
-    labels without their clips. Deterministic per seed.
+    `labels.csv` with columns `file,label,onset_s`. The clips are short stretches of match
+    sound made with the match track's own sounds, levels and broadcast chain (`params`, as
+    `render_audio` uses them): `hit` clips hold one racket hit starting at `onset_s` over the
+    hushed crowd of play (now and then commentary, and maybe the bounce before or after it);
+    `none` clips hold a bounce, a squeak, the crowd, commentary, applause or near silence
+    (empty onset). The clips are written first and labels.csv last by rename, so a reader
+    never sees labels without their clips. Deterministic per seed. Every clip then goes
+    through `variety` (default `ClipVariety()`): the broadcast's AAC codec at a random bit
+    rate, softer attacks, random colour and level, sometimes a louder crowd; pass
+    `ClipVariety.none()` for clips exactly as the match track's model makes them.
     """
     for name, value in (("n_hits", n_hits), ("n_non_hits", n_non_hits)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
@@ -1189,31 +1522,35 @@ def write_hit_clips(
     clip_s = _check_positive("clip_s", clip_s)
     if not 0.05 <= clip_s <= 10.0:
         raise ValueError(f"clip_s must be in [0.05, 10] s, got {clip_s}")
+    params = params if params is not None else AudioParams()
+    variety = variety if variety is not None else ClipVariety()
     rng = _rng(seed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     n = int(round(clip_s * sample_rate))
+    # Onsets where the detector's window (up to 50 ms before, 100 ms after) fits, if it can.
+    lo = min(0.05, 0.25 * clip_s)
+    hi = max(lo, clip_s - 0.12)
     labels = ["hit"] * n_hits + ["none"] * n_non_hits
     order = rng.permutation(len(labels))
     rows: list[tuple[str, str, str]] = []
     for index, k in enumerate(order):
         name = f"clip_{index:05d}.wav"
+        onset = int(rng.uniform(lo, hi) * sample_rate)
         if labels[k] == "hit":
-            x = _background_mix(rng, n, sample_rate)
-            shot = str(rng.choice(SHOTS[:4]))
-            sound = hit_sound(
-                rng, sample_rate, rng.uniform(12.0, 50.0), shot, PlayerTimbre.sample(rng)
-            )
-            onset = int(rng.uniform(0.02, 0.6) * n)
-            snr_db = float(np.clip(rng.normal(17.0, 8.0), 0.0, 35.0))
-            target = _db(snr_db) ** 2 * (np.mean(x**2) + 1e-20)
-            sound = sound * np.sqrt(target / (_peak_energy(sound, sample_rate) + 1e-20))
-            m = min(len(sound), n - onset)
-            x[onset : onset + m] += sound[:m]
+            x = _clip(rng, "hit", n, sample_rate, params, onset, variety)
             rows.append((name, "hit", f"{onset / sample_rate:.6f}"))
         else:
-            kind = str(rng.choice(NON_HIT_KINDS, p=[0.3, 0.15, 0.2, 0.1, 0.1, 0.15]))
-            x = _non_hit_clip(rng, kind, n, sample_rate)
+            kind = str(rng.choice(NON_HIT_KINDS, p=[0.35, 0.1, 0.2, 0.15, 0.1, 0.1]))
+            x = _clip(
+                rng,
+                "play" if kind == "crowd" and rng.random() < 0.5 else kind,
+                n,
+                sample_rate,
+                params,
+                onset,
+                variety,
+            )
             rows.append((name, "none", ""))
         _write_wav(out / name, x, sample_rate)
     fd, tmp = tempfile.mkstemp(dir=out, prefix=".labels-", suffix=".csv")
@@ -1297,9 +1634,11 @@ __all__ = [
     "SHOTS",
     "SPEED_OF_SOUND",
     "AudioParams",
+    "ClipVariety",
     "HitClip",
     "PlayerTimbre",
     "Voice",
+    "aac_round_trip",
     "applause",
     "bounce_sound",
     "crowd_ambience",

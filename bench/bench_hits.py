@@ -1,0 +1,216 @@
+"""F1 of the audio hit detector within +-40 ms on held-out synthetic matches and real clips.
+
+Synthetic: for each seed, `generate_match(duration, 25 fps, seed)` and its sound alone
+(`render_audio`; the video style does not enter the sound, so no frames are rendered), once
+with every layer and once with the hits alone, which tells which hits are audible
+(`audible_hits`). F1 is given over all hits ("all") and over the audible ones ("audible":
+predictions at an inaudible hit count neither way). Renders are cached in `--cache` (.npy).
+
+Real: the shared ATP clips' original sound through `detect_file`, against the hits of
+`REAL_HITS` (audio time; each seen as a racket contact in the frames 40-100 ms earlier).
+
+Run with::
+
+    python bench/bench_hits.py --model /tmp/m.safetensors --seeds 7001 7002 \
+        --cache /tmp/hits-eval [--real ../shared/real] [--threshold 0.5]
+
+Train the model first: ``courtnav synth hits --out CLIPS --seed 1`` then
+``courtnav hits train CLIPS --out /tmp/m.safetensors``. Seeds 7001 and up are kept for
+evaluation: no training clip or tuning run uses them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np
+
+from courtnav.extract.hits import (
+    HitDetector,
+    audible_hits,
+    evaluate_hits,
+    pick_hits,
+    resample_for,
+)
+from courtnav.extract.media import read_audio
+
+SAMPLE_RATE = 48000
+
+# Racket hits in the shared ATP clips (audio time, s), checked against the frames.
+REAL_HITS = {
+    "atp_artlabss_3": [1.484, 2.09],
+    "atp_artlabss_4": [0.088, 0.745, 1.971, 3.572],
+    "atp_artlabss_5": [0.286, 2.074, 3.276],
+    "atp_artlabss_6": [],
+    "atp_artlabss_8": [0.625],
+    "atp_vienna_a": [],
+    "atp_vienna_b": [],
+}
+
+
+def match_audio(seed: int, duration: float, cache: Path | None):
+    """(full (N, 2), hits only (N, 2), true hit times (K,)) of one held-out match."""
+    from courtnav.synth.audio import AudioParams, render_audio
+    from courtnav.synth.rally import generate_match
+
+    script = generate_match(duration, 25.0, seed)
+    true = script.events.loc[script.events["kind"] == "hit", "t"].to_numpy()
+    paths = None
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+        paths = [cache / f"match_{seed}_{duration:g}_{part}.npy" for part in ("full", "hits")]
+        if all(p.is_file() for p in paths):
+            return np.load(paths[0]), np.load(paths[1]), true
+    full = render_audio(script, duration, SAMPLE_RATE, seed=seed)
+    hits = render_audio(
+        script, duration, SAMPLE_RATE, seed=seed, params=AudioParams(layers=("hits",))
+    )
+    if paths is not None:
+        np.save(paths[0], full)
+        np.save(paths[1], hits)
+    return full, hits, true
+
+
+def synthetic(detector: HitDetector, seeds, duration, cache, threshold) -> dict:
+    totals = {"all": np.zeros(3, int), "audible": np.zeros(3, int)}
+    offsets, per_match = [], []
+    for seed in seeds:
+        full, hits_only, true = match_audio(seed, duration, cache)
+        pred = detector.detect(full, SAMPLE_RATE, threshold)
+        r = evaluate_hits(pred, true)
+        offsets.append(r["offsets"])
+        totals["all"] += (r["tp"], r["fp"], r["fn"])
+        heard = audible_hits(full, hits_only, true, SAMPLE_RATE)
+        near_faint = np.array(
+            [np.min(np.abs(true[~heard] - p), initial=1.0) <= 0.04 for p in pred], dtype=bool
+        )
+        ra = evaluate_hits(pred[~near_faint], true[heard])
+        totals["audible"] += (ra["tp"], ra["fp"], ra["fn"])
+        per_match.append(
+            {"seed": seed, "hits": len(true), "audible": int(heard.sum()), "f1": round(r["f1"], 4)}
+            | {k: r[k] for k in ("tp", "fp", "fn")}
+        )
+    f1 = {k: round(2 * tp / max(2 * tp + fp + fn, 1), 4) for k, (tp, fp, fn) in totals.items()}
+    off = np.abs(np.concatenate(offsets)) * 1e3
+    return {
+        "matches": per_match,
+        "tp_fp_fn": {k: v.tolist() for k, v in totals.items()},
+        "f1": f1,
+        "offset_ms_median": round(float(np.median(off)), 2) if off.size else None,
+        "offset_ms_p95": round(float(np.percentile(off, 95)), 2) if off.size else None,
+    }
+
+
+def sweep(detector: HitDetector, seeds, duration, cache, thresholds, contrasts) -> list[dict]:
+    """F1 over all hits of the matches for each (threshold, min_contrast_db) of peak picking;
+    the frame probabilities are computed once per match."""
+    from dataclasses import replace
+
+    tracks = []
+    for seed in seeds:
+        full, _, true = match_audio(seed, duration, cache)
+        x = resample_for(full, SAMPLE_RATE, detector.features)
+        tracks.append((x, *detector._probabilities(x), true))
+    rows = []
+    for threshold in thresholds:
+        for contrast in contrasts:
+            config = replace(detector.detection, threshold=threshold, min_contrast_db=contrast)
+            tp = fp = fn = 0
+            for x, times, p, attack, true in tracks:
+                pred = pick_hits(x, detector.features.sample_rate, times, p, config, attack)
+                r = evaluate_hits(pred, true)
+                tp, fp, fn = tp + r["tp"], fp + r["fp"], fn + r["fn"]
+            f1 = 2 * tp / max(2 * tp + fp + fn, 1)
+            rows.append(
+                {
+                    "threshold": threshold,
+                    "contrast": contrast,
+                    "tp_fp_fn": [tp, fp, fn],
+                    "f1": round(f1, 4),
+                }
+            )
+    return rows
+
+
+def real(detector: HitDetector, root: Path, threshold) -> dict:
+    out, tp, n_true, n_found = {}, 0, 0, 0
+    for name, hits in REAL_HITS.items():
+        clip = root / "tennis" / "clips" / f"{name}.mp4"
+        if not clip.is_file():
+            continue
+        x, rate = read_audio(clip, detector.features.sample_rate, mono=True)
+        found = detector.detect(x, rate, threshold)
+        r = evaluate_hits(found, hits)
+        # How close a missed hit came: the highest P(hit) within the tolerance of each.
+        times, p = detector.probabilities(x, rate)
+        p_at = [round(float(p[np.abs(times - t) <= 0.04].max(initial=0.0)), 3) for t in hits]
+        out[name] = {
+            "found": [round(float(t), 3) for t in found],
+            "verified": hits,
+            "p_at_verified": p_at,
+            "tp": r["tp"],
+        }
+        tp, n_true, n_found = tp + r["tp"], n_true + len(hits), n_found + len(found)
+    return {"clips": out, "verified_found": f"{tp} of {n_true}", "detections": n_found}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--model", type=Path, required=True)
+    ap.add_argument("--seeds", type=int, nargs="*", default=[7001, 7002])
+    ap.add_argument("--duration", type=float, default=300.0)
+    ap.add_argument("--cache", type=Path, default=None)
+    ap.add_argument("--real", type=Path, default=None, help="the shared real folder")
+    ap.add_argument("--threshold", type=float, default=None)
+    ap.add_argument(
+        "--contrast",
+        default=None,
+        help="peak picking's min_contrast_db, or 'none' to turn the check off (default: model's)",
+    )
+    ap.add_argument(
+        "--sweep",
+        action="store_true",
+        help="F1 over a grid of thresholds and attack contrasts instead (for tuning seeds)",
+    )
+    args = ap.parse_args()
+    detector = HitDetector.load(args.model)
+    if args.contrast is not None:
+        from dataclasses import replace
+
+        contrast = None if args.contrast.lower() == "none" else float(args.contrast)
+        detector.detection = replace(detector.detection, min_contrast_db=contrast)
+    t0 = time.perf_counter()
+    report = {
+        "model": str(args.model),
+        "threshold": args.threshold or detector.detection.threshold,
+        "min_contrast_db": detector.detection.min_contrast_db,
+    }
+    if args.sweep:
+        grid = sweep(
+            detector,
+            args.seeds,
+            args.duration,
+            args.cache,
+            [0.3, 0.5, 0.7, 0.85, 0.95],
+            [None, 3.0, 6.0, 9.0],
+        )
+        print(json.dumps(grid))
+        return
+    if args.seeds:
+        report["synthetic"] = synthetic(
+            detector, args.seeds, args.duration, args.cache, args.threshold
+        )
+    if args.real is not None:
+        report["real"] = real(detector, args.real, args.threshold)
+    report["seconds"] = round(time.perf_counter() - t0, 1)
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()
