@@ -17,9 +17,13 @@ that makes background subtraction work under a panning camera:
    under the tracked player (a player waiting for the serve would be absorbed in seconds).
    Connected components of the foreground are the candidates (:func:`motion_blobs`); ghosts
    (where a learnt player left), thin streaks and shadows (MOG2's and a chromaticity test)
-   are left out. In this view a body smears away from the camera along its image column,
-   and the silhouette's point nearest the camera, below the body's median image column, is
-   where the player meets the ground.
+   are left out; when most of the view turns to "shadow" at once (the first frames after a
+   cutaway, a cloud) the model no longer fits and those flags are dropped, and a part of the
+   view larger than any player is never a candidate. A player standing still in the model's
+   first view is learnt in until he moves (an optional search finds where he stood, off by
+   default: see ``PlayerConfig``). In this view a body smears away from the camera along its
+   image column, and the silhouette's point nearest the camera, below the body's median
+   image column, is where the player meets the ground.
 3. **Foot-point rule**: that near edge is the nearest ground contact, not the foot point. The
    truth foot point of a wheelchair is the midpoint of the big wheels' contacts; the near
    wheel of a chair seen side-on and the casters of one facing the camera touch the ground up
