@@ -153,11 +153,10 @@ def tracker_run(short_match):
 
 
 def test_trackers_run_as_the_default_stages(tracker_run, short_match):
-    match = short_match
     s = tracker_run.summary
     assert {"court", "ball", "player"} <= set(s["stage_stats"])
     assert {"court", "ball", "player"} <= set(s["stage_seconds"])
-    truth = pd.read_parquet(match / "truth.parquet").set_index("frame")
+    truth = pd.read_parquet(short_match / "truth.parquet").set_index("frame")
     tracks = tracker_run.tracks.set_index("frame")
     mp = tracks["matchplay"].to_numpy() & (truth["scene"] == "matchplay").to_numpy()
     seen = mp & truth["ball_visible"].to_numpy(bool) & tracks["ball_visible"].to_numpy(bool)
