@@ -474,6 +474,49 @@ def test_a_view_darkened_all_over_is_no_player():
     assert tracker.stats["tracks"] == 0
 
 
+@pytest.mark.parametrize("line_below", [0.8, 1.8])
+def test_a_shadowed_court_line_is_not_the_near_edge(camera, line_below):
+    """The player's shadow falls across a court line nearer the camera; the shadowed line is
+    not shadow-like (foreground) and joins the silhouette through the shadow. (A line within
+    ``edge_gap_m`` of the feet is not told apart.)"""
+    config = PlayerConfig()
+    grid = CourtPlaneGrid(config.margin, config.cell)
+    map_u, map_v, valid = grid.maps(camera.H, 0.0, W, H_PX)
+    view = np.zeros((*grid.shape, 3), np.uint8)
+    fg = _blob_mask(grid, map_u, camera, 1.2, -9.0, shadow_below=2.0)
+    shadow = fg == 127
+    line = np.abs(grid.y - (-9.0 - line_below)) < 0.05
+    fg[shadow & line[:, None]] = 255
+    blobs, _ = motion_blobs(fg, valid, view, None, grid, map_u, map_v, config, 3.0)
+    assert len(blobs) == 1
+    assert blobs[0].edge_xy == pytest.approx([1.2, -9.0], abs=0.08)
+
+
+def test_a_ghost_joined_to_the_player_is_left_out(camera):
+    """A player learnt into the first view leaves a ghost where he stood; once his shadow
+    joins it to his silhouette, the ghost must neither give the near edge nor be held."""
+    config = PlayerConfig()
+    grid = CourtPlaneGrid(config.margin, config.cell)
+    map_u, map_v, valid = grid.maps(camera.H, 0.0, W, H_PX)
+    player = _blob_mask(grid, map_u, camera, -1.0, -12.0) == 255
+    ghost = _blob_mask(grid, map_u, camera, 1.5, -13.0) == 255
+    fg = np.where(player | ghost, 255, 0).astype(np.uint8)
+    # His shadow on the ground between the two, nearer the camera than both.
+    bridge = (grid.y < -12.0) & (grid.y >= -13.4)
+    across = (grid.x >= -1.4) & (grid.x <= 1.9)
+    fg[bridge[:, None] & across[None, :] & (fg == 0)] = 127
+    court = np.full((*grid.shape, 3), (150, 90, 40), np.uint8)
+    view, background = court.copy(), court.copy()
+    view[player] = (30, 30, 200)
+    background[ghost] = (30, 30, 200)
+    blobs, labels = motion_blobs(fg, valid, view, background, grid, map_u, map_v, config, 3.0)
+    assert len(blobs) == 1
+    assert blobs[0].edge_xy == pytest.approx([-1.0, -12.0], abs=0.1)
+    # Held out of learning under the track: the player's cells, not the ghost's.
+    held = labels == blobs[0].label
+    assert held[player].all() and not held[ghost].any()
+
+
 # --- real broadcasts -------------------------------------------------------------------------
 
 
@@ -519,3 +562,27 @@ def test_tracker_on_a_real_clip(real):
     res = evaluate_player(pred, np.array([f["court_xy"] for f in rows]))
     assert res["tracked_fraction"] > 0.8
     assert res["median_error_m"] < 0.5
+
+
+@pytest.mark.real
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "clip",
+    [
+        "atp_artlabss_4.mp4",  # his shadow on the service line as he runs to the net
+        "atp_artlabss_6.mp4",  # learnt in at the start: his ghost joins him on the baseline
+        "atp_vienna_b.mp4",  # a ghost and shadowed lines in front of him
+    ],
+)
+def test_tracker_on_real_clips_with_ghosts_and_shadowed_lines(real, clip):
+    from courtnav.extract.media import iter_frames
+
+    path, H, rows = _real_clip(real, clip)
+    frames = ((i, t, bgr, H, 0.0) for i, t, bgr in iter_frames(path))
+    tracks, _ = track_frames(frames, PlayerConfig(footprint="standing"))
+    by_frame = tracks.set_index("frame")
+    rows = [f for f in rows if f["court_xy"] is not None]
+    pred = by_frame.loc[[f["frame_index"] for f in rows], ["player_x", "player_y"]].to_numpy()
+    res = evaluate_player(pred, np.array([f["court_xy"] for f in rows]))
+    # Before: 1.46, 1.56 and 1.30 m, the track on the service line or the ghost.
+    assert res["median_error_m"] < 0.8

@@ -23,7 +23,14 @@ that makes background subtraction work under a panning camera:
    first view is learnt in until he moves (an optional search finds where he stood, off by
    default: see ``PlayerConfig``). In this view a body smears away from the camera along its
    image column, and the silhouette's point nearest the camera, below the body's median
-   image column, is where the player meets the ground.
+   image column, is where the player meets the ground. Two things join a silhouette that
+   are not the player, seen on the real ATP clips: the ghost of where he was learnt in (his
+   shadow or a court line links it to him; tested as a whole the component is no ghost, and
+   held under the track it never fades), and a court line under his shadow (not shadow-like:
+   the line's white takes the light's colour). Each solid part is tested for a ghost on its
+   own, and the near edge is that of the body's run of rows, not of a piece beyond a gap
+   (``edge_gap_m``): real-clip medians 1.46 / 1.56 / 1.30 m -> 0.67 / 0.37 / 0.36 m on
+   Paris, Miami and Vienna b, 0.76 -> 0.35 m over all seven.
 3. **Foot-point rule**: that near edge is the nearest ground contact, not the foot point. The
    truth foot point of a wheelchair is the midpoint of the big wheels' contacts; the near
    wheel of a chair seen side-on and the casters of one facing the camera touch the ground up
@@ -208,7 +215,10 @@ class PlayerConfig:
     ``min_length_m`` along the court, ``min_width_m`` across it (the median row),
     ``core_half_width_m`` either side of the body's image
     column where the near edge is looked for, ``min_edge_cells`` cells a row needs to count,
-    ``ghost_ratio`` (see ``_is_ghost``). A silhouette starts a track only if its image box is
+    ``edge_gap_m`` the widest gap (m, along the court) within the body's rows there: a solid
+    piece beyond a wider gap is a court line under the player's shadow, not his feet (see
+    ``_body_edge``), ``ghost_ratio`` (see ``_is_ghost``; tested on the whole silhouette and on
+    each separate solid part of it). A silhouette starts a track only if its image box is
     ``min_start_height`` of a standing player's height (1.8 m) at its near edge or taller: a
     score graphic that slides a little in the view, or the racket arm of a player whom the
     model has learnt in, is flatter than any seated player (0.6-0.8 of it on the renders).
@@ -257,6 +267,7 @@ class PlayerConfig:
     core_half_width_m: float = 0.5
     ghost_ratio: float = 0.8
     min_edge_cells: int = 2
+    edge_gap_m: float = 0.6
     min_start_height: float = 0.5
     max_blob_m2: float = 60.0
     still_search_s: float = 0.0
@@ -309,6 +320,7 @@ class PlayerConfig:
             "fixed_s",
             "fixed_px",
             "core_half_width_m",
+            "edge_gap_m",
             "ghost_ratio",
             "max_hold_s",
             "replace_after_s",
@@ -705,6 +717,50 @@ def _is_ghost(
     return edges(view) < config.ghost_ratio * edges(background)
 
 
+def _ghost_parts(
+    view: NDArray[np.uint8],
+    background: NDArray[np.uint8],
+    solid: NDArray[np.bool_],
+    config: PlayerConfig,
+    cell_area: float,
+) -> NDArray[np.bool_]:
+    """The cells (h, w) of the separate parts of a silhouette's solid cells that are ghosts.
+
+    A ghost joins the player's own silhouette through his shadow or a shadowed court line
+    once he walks off the spot where the model had learnt him (a player standing in the
+    first view of a clip): tested as a whole, the component has the player's edges and is
+    no ghost, and held out of learning under the track it would never fade.
+    """
+    n, parts = cv2.connectedComponents(solid.astype(np.uint8), connectivity=8)
+    out = np.zeros(solid.shape, bool)
+    if n <= 2:
+        return out
+    sizes = np.bincount(parts.ravel(), minlength=n)
+    for j in range(1, n):
+        if sizes[j] * cell_area < config.min_area_m2:
+            continue  # a wheel, a hand: too small to be a learnt-in player, and faint
+        part = parts == j
+        if _is_ghost(view, background, part, config):
+            out |= part
+    return out
+
+
+def _body_edge(rows: NDArray[np.intp], counts: NDArray[np.intp], gap: int) -> int:
+    """The near end of the body among the core rows of a silhouette.
+
+    ``rows`` (k,) are the sorted rows of the core with enough solid cells, ``counts`` (h,) the
+    solid cells of every row. Runs of ``rows`` are split where more than ``gap`` empty rows lie
+    between two of them; the body is the run with the most cells, and its largest row (the one
+    nearest the camera) is returned. A player's shadow joins the court line it falls on to his
+    silhouette, and the shadowed line is not shadow-like (the line's white turns the colour of
+    the light): without this, the near edge would jump to the line, metres in front of him.
+    """
+    splits = np.nonzero(np.diff(rows) > gap + 1)[0] + 1
+    runs = np.split(rows, splits)
+    best = max(runs, key=lambda run: int(counts[run].sum()))
+    return int(best.max())
+
+
 def _column_at(row_u: NDArray[np.float32], u: float) -> float:
     """The fractional index along a grid row whose image column is ``u`` (clamped)."""
     return float(np.interp(u, row_u, np.arange(len(row_u), dtype=np.float64)))
@@ -752,6 +808,10 @@ def motion_blobs(
         solid = sub & (fg[crop] == 255)
         if background is not None:
             solid &= ~_shadow_like(view[crop], background[crop], config)
+            ghosts = _ghost_parts(view[crop], background[crop], solid, config, cell_area)
+            if ghosts.any():
+                solid &= ~ghosts
+                labels[crop][ghosts] = 0
         area = float(solid.sum()) * cell_area
         if not config.min_area_m2 <= area <= config.max_area_m2:
             continue
@@ -774,10 +834,11 @@ def motion_blobs(
             centre = _column_at(map_u[y0 + edge, x0 : x0 + w], u_mid)
             core_x0 = max(0, int(centre - core_cells))
             core = solid[:, core_x0 : int(centre + core_cells) + 1]
-            rows = np.nonzero(core.sum(axis=1) >= config.min_edge_cells)[0]
+            counts = core.sum(axis=1)
+            rows = np.nonzero(counts >= config.min_edge_cells)[0]
             if len(rows) == 0:
                 break
-            edge = int(rows.max())  # the row nearest the camera
+            edge = _body_edge(rows, counts, int(round(config.edge_gap_m / grid.dy)))
         if len(rows) == 0:
             continue
         centre = _column_at(map_u[y0 + edge, x0 : x0 + w], u_mid)
