@@ -11,12 +11,14 @@ Real: the shared ATP clips' original sound through `detect_file`, against the hi
 
 Run with::
 
-    python bench/bench_hits.py --model /tmp/m.safetensors --seeds 7001 7002 \
+    python bench/bench_hits.py --model /tmp/m.safetensors --seeds 7001 7002 7003 7004 \
         --cache /tmp/hits-eval [--real ../shared/real] [--threshold 0.5]
+    python bench/bench_hits.py --model /tmp/m.safetensors --seeds 6001 6002 6003 --sweep
 
 Train the model first: ``courtnav synth hits --out CLIPS --seed 1`` then
-``courtnav hits train CLIPS --out /tmp/m.safetensors``. Seeds 7001 and up are kept for
-evaluation: no training clip or tuning run uses them.
+``courtnav hits train CLIPS --out /tmp/m.safetensors --epochs 12``. Seeds 7001 and up are
+kept for evaluation: no training clip or tuning run uses them; peak picking is tuned with
+``--sweep`` on seeds 6001-6003.
 """
 
 from __future__ import annotations
@@ -163,7 +165,7 @@ def real(detector: HitDetector, root: Path, threshold) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", type=Path, required=True)
-    ap.add_argument("--seeds", type=int, nargs="*", default=[7001, 7002])
+    ap.add_argument("--seeds", type=int, nargs="*", default=[7001, 7002, 7003, 7004])
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--cache", type=Path, default=None)
     ap.add_argument("--real", type=Path, default=None, help="the shared real folder")

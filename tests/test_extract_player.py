@@ -550,31 +550,18 @@ def test_hog_finds_a_standing_player_on_a_real_frame(real):
 
 @pytest.mark.real
 @pytest.mark.slow
-def test_tracker_on_a_real_clip(real):
-    from courtnav.extract.media import iter_frames
-
-    path, H, rows = _real_clip(real, "atp_vienna_a.mp4")
-    frames = ((i, t, bgr, H, 0.0) for i, t, bgr in iter_frames(path))
-    tracks, _ = track_frames(frames, PlayerConfig(footprint="standing"))
-    by_frame = tracks.set_index("frame")
-    rows = [f for f in rows if f["court_xy"] is not None]
-    pred = by_frame.loc[[f["frame_index"] for f in rows], ["player_x", "player_y"]].to_numpy()
-    res = evaluate_player(pred, np.array([f["court_xy"] for f in rows]))
-    assert res["tracked_fraction"] > 0.8
-    assert res["median_error_m"] < 0.5
-
-
-@pytest.mark.real
-@pytest.mark.slow
 @pytest.mark.parametrize(
-    "clip",
+    ("clip", "max_median_m"),
     [
-        "atp_artlabss_4.mp4",  # his shadow on the service line as he runs to the net
-        "atp_artlabss_6.mp4",  # learnt in at the start: his ghost joins him on the baseline
-        "atp_vienna_b.mp4",  # a ghost and shadowed lines in front of him
+        ("atp_vienna_a.mp4", 0.5),
+        # Before the ghost-part and body-edge rules: 1.46, 1.56 and 1.30 m, the track on
+        # the service line or on the ghost of where he stood when the clip began.
+        ("atp_artlabss_4.mp4", 0.8),  # his shadow on the service line as he runs to the net
+        ("atp_artlabss_6.mp4", 0.8),  # learnt in at the start: his ghost joins him
+        ("atp_vienna_b.mp4", 0.8),  # a ghost and shadowed lines in front of him
     ],
 )
-def test_tracker_on_real_clips_with_ghosts_and_shadowed_lines(real, clip):
+def test_tracker_on_real_clips(real, clip, max_median_m):
     from courtnav.extract.media import iter_frames
 
     path, H, rows = _real_clip(real, clip)
@@ -584,5 +571,5 @@ def test_tracker_on_real_clips_with_ghosts_and_shadowed_lines(real, clip):
     rows = [f for f in rows if f["court_xy"] is not None]
     pred = by_frame.loc[[f["frame_index"] for f in rows], ["player_x", "player_y"]].to_numpy()
     res = evaluate_player(pred, np.array([f["court_xy"] for f in rows]))
-    # Before: 1.46, 1.56 and 1.30 m, the track on the service line or the ghost.
-    assert res["median_error_m"] < 0.8
+    assert res["tracked_fraction"] > 0.8
+    assert res["median_error_m"] < max_median_m

@@ -68,8 +68,10 @@ def match(
 @app.command("hits")
 def hits(
     out: Path = typer.Option(..., "--out", help="Directory for the WAV clips and labels.csv."),
-    n_hits: int = typer.Option(600, min=1, help="Number of hit clips."),
-    n_non_hits: int = typer.Option(1200, min=1, help="Number of non-hit clips."),
+    # 2,400 + 4,800 clips (about 7 CPU-minutes) beat 600 + 1,200 on held-out matches: F1 0.927-0.931
+    # over three training seeds against 0.912 (docs/results.md).
+    n_hits: int = typer.Option(2400, min=1, help="Number of hit clips."),
+    n_non_hits: int = typer.Option(4800, min=1, help="Number of non-hit clips."),
     seed: int = typer.Option(0, help="Seed."),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
 ) -> None:

@@ -186,10 +186,12 @@ class HitDetectConfig:
     `refine_highpass_hz`.
     """
 
-    # Chosen on a tuning match (seed 6001, never an evaluation seed): with hits that build up
-    # over a few ms as real ones do, the contrast check dropped more hits than false alarms
-    # at every threshold (F1 0.85 at 0.5 with 6 dB; 0.90 at 0.5, 0.95 at 0.85 without).
-    threshold: float = 0.85
+    # Chosen on three tuning matches (seeds 6001-6003, never evaluation seeds) for models
+    # trained on `courtnav synth hits`' default 2,400 + 4,800 clips, three training seeds:
+    # F1 0.944 / 0.950 / 0.938 at 0.7, 0.931 / 0.923 / 0.916 at 0.85, 0.934 / 0.916 / 0.938
+    # at 0.5. The attack-contrast check dropped more hits than false alarms at every
+    # threshold (hits build up over a few ms, as real ones do), so it is off.
+    threshold: float = 0.7
     nms_s: float = 0.1
     min_contrast_db: float | None = None
     context_s: float = 0.5
