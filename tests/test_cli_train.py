@@ -173,3 +173,27 @@ def test_missing_dataset_names_the_file(tmp_path):
     res = invoke(tmp_path / "nowhere", "--out", tmp_path / "m", "--policy", "fcr")
     assert isinstance(res.exception, UserError)
     assert "nowhere" in str(res.exception)
+
+
+def test_help_lists_every_policy_kind():
+    """The help text names the kinds without importing torch; it must not drift from the
+    registry."""
+    from courtnav.cli.train import KIND_NAMES
+
+    assert KIND_NAMES == courtnav.policy.KINDS
+    res = runner.invoke(app, ["--help"])
+    assert res.exit_code == 0
+    for kind in courtnav.policy.KINDS:
+        assert kind in res.output
+
+
+def test_courtnav_help_does_not_import_torch_or_sklearn():
+    """`courtnav --help` stays quick: the heavy stages load only when a command runs."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, courtnav.cli.main as m; print(sorted({'torch', 'sklearn'} & set(sys.modules)))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -14,8 +14,6 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from courtnav.data import DatasetWriter, Manifest, SourceInfo
 from courtnav.errors import UserError
-from courtnav.extract.annotate import annotate_dataset, annotated_paths, check_annotate_path
-from courtnav.extract.pipeline import ExtractConfig, extract_video, parse_oracle
 
 
 def video_ids(paths: list[Path]) -> list[str]:
@@ -71,6 +69,11 @@ def extract(
     Videos already finished in OUT are skipped, so an interrupted run resumes. A video that
     cannot be read is reported and the others go on; the exit code is 1 if any failed.
     """
+    # Imported here: the stages pull in scikit-learn, OpenCV and torch, which `--help` of
+    # every other command should not wait for.
+    from courtnav.extract.annotate import check_annotate_path
+    from courtnav.extract.pipeline import ExtractConfig, extract_video, parse_oracle
+
     try:
         config = ExtractConfig(
             oracle=parse_oracle(oracle),
@@ -176,6 +179,8 @@ def _write_annotated(
 ) -> list[dict]:
     """The annotated videos of the VIDEOs that are in the dataset now (extracted in this run
     or before), named after all the VIDEOs given; failures are reported and added."""
+    from courtnav.extract.annotate import annotate_dataset, annotated_paths
+
     ids = video_ids(videos)
     todo = {v: p for p, v in zip(videos, ids, strict=True) if writer.has_video(v)}
 

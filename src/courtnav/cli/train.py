@@ -14,8 +14,8 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import torch
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -30,8 +30,13 @@ from courtnav.data.windows import (
     split_by_episode,
 )
 from courtnav.errors import UserError
-from courtnav.eval import trajectory_metrics
-from courtnav.policy import KINDS, Policy, TrainConfig, TrainProgress, make_policy
+
+if TYPE_CHECKING:
+    from courtnav.policy import Policy, TrainProgress
+
+# The policy kinds, for the help text only: `courtnav.policy.KINDS` is the registry (it
+# needs torch, which `courtnav --help` should not wait for; a test keeps the two equal).
+KIND_NAMES = ("diffusion", "act", "fcr", "ae_fcr")
 
 __all__ = ["train"]
 
@@ -50,6 +55,8 @@ def _test_metrics(policy: Policy, test: WindowSet) -> dict[str, float] | None:
     """Table I metrics of the policy's plans on the test windows, or None without any."""
     if not len(test) or not test.target_mask.any():
         return None
+    from courtnav.eval import trajectory_metrics
+
     plans = policy.plan(test.ball, test.chair)
     H = test.canonical_H if policy.window.action == "image" else None
     return trajectory_metrics(plans, test.target, test.fps, mask=test.target_mask, H=H)
@@ -62,7 +69,7 @@ def train(
     out: Path = typer.Option(
         ..., "--out", "-o", metavar="MODEL", help="Model directory to write (made if missing)."
     ),
-    policy: str = typer.Option(..., "--policy", help=f"Policy kind: {' | '.join(KINDS)}."),
+    policy: str = typer.Option(..., "--policy", help=f"Policy kind: {' | '.join(KIND_NAMES)}."),
     condition: str = typer.Option(
         "post", "--condition", help="Ball window: pre (the 32 steps up to now) | post (from now)."
     ),
@@ -100,6 +107,10 @@ def train(
 
     Reproducible: the same dataset, options and --seed give the same model.
     """
+    import torch
+
+    from courtnav.policy import KINDS, TrainConfig, make_policy
+
     _choice("policy", policy, KINDS)
     window = WindowConfig(
         _choice("condition", condition, CONDITIONS), _choice("action", action, ACTIONS)
