@@ -1,8 +1,8 @@
 """How colourful the ball is where it is labelled: real broadcast frames against a render.
 
 For every labelled ball, the most saturated pixel of the 3x3 around its centre (HSV), and
-whether it passes the classic detector's colour gate (``DetectorConfig``: hue in
-``ball_hue_deg``, saturation >= ``min_saturation``, value >= ``min_value``). The colour
+whether it passes the classic detector's colour gate (``ball_coloured``: hue in
+``DetectorConfig.ball_hue_deg``, saturated and bright enough). The colour
 bonus of the detector's score needs that gate, so when the renders' balls pass it far more
 often than the real ones, the trajectory stage's score thresholds, tuned on renders, expect
 a colour that real footage does not give.
@@ -25,24 +25,23 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from courtnav.extract.ball import DetectorConfig
+from courtnav.extract.ball import DetectorConfig, ball_coloured
 
 
-def ball_hsv(bgr: np.ndarray, u: float, v: float) -> tuple[float, float, float] | None:
-    """(hue in degrees, saturation, value in 0..1) of the most saturated bright pixel of the
-    3x3 around pixel (u, v), or None at the image's edge."""
+def ball_pixel(bgr: np.ndarray, u: float, v: float) -> np.ndarray | None:
+    """The most saturated bright pixel (3,) BGR of the 3x3 around pixel (u, v), or None at
+    the image's edge."""
     h, w = bgr.shape[:2]
     x, y = int(round(u)), int(round(v))
     if not (1 <= x < w - 1 and 1 <= y < h - 1):
         return None
     patch = np.ascontiguousarray(bgr[y - 1 : y + 2, x - 1 : x + 2])
     hsv = cv2.cvtColor(patch, cv2.COLOR_BGR2HSV).reshape(-1, 3).astype(np.int64)
-    j = int(np.argmax(hsv[:, 1] * hsv[:, 2]))
-    return 2.0 * hsv[j, 0], hsv[j, 1] / 255.0, hsv[j, 2] / 255.0
+    return patch.reshape(-1, 3)[int(np.argmax(hsv[:, 1] * hsv[:, 2]))]
 
 
 def real_samples(real: Path) -> np.ndarray:
-    """(N, 3) HSV of the labelled balls of ``tennis/ball_frames``."""
+    """(N, 3) BGR pixels of the labelled balls of ``tennis/ball_frames``."""
     out = []
     for label in sorted((real / "tennis" / "ball_frames").glob("*/labels/*.txt")):
         image = label.parent.parent / "images" / (label.stem + ".jpg")
@@ -54,13 +53,13 @@ def real_samples(real: Path) -> np.ndarray:
             if len(parts) >= 5:
                 u = float(parts[1]) * bgr.shape[1] - 0.5
                 v = float(parts[2]) * bgr.shape[0] - 0.5
-                if (s := ball_hsv(bgr, u, v)) is not None:
+                if (s := ball_pixel(bgr, u, v)) is not None:
                     out.append(s)
-    return np.array(out).reshape(-1, 3)
+    return np.array(out, np.uint8).reshape(-1, 3)
 
 
 def match_samples(match: Path, every: int) -> np.ndarray:
-    """(N, 3) HSV of the visible ball in every ``every``-th matchplay frame of a render."""
+    """(N, 3) BGR pixels of the visible ball in every ``every``-th matchplay frame."""
     import pandas as pd
 
     from courtnav.extract.media import iter_frames
@@ -72,25 +71,23 @@ def match_samples(match: Path, every: int) -> np.ndarray:
             continue
         row = truth.loc[index]
         if row["scene"] == "matchplay" and row["ball_visible"]:
-            if (s := ball_hsv(bgr, row["ball_u"], row["ball_v"])) is not None:
+            if (s := ball_pixel(bgr, row["ball_u"], row["ball_v"])) is not None:
                 out.append(s)
-    return np.array(out).reshape(-1, 3)
+    return np.array(out, np.uint8).reshape(-1, 3)
 
 
-def summary(hsv: np.ndarray, config: DetectorConfig) -> dict:
-    lo, hi = config.ball_hue_deg
-    gate = (
-        (hsv[:, 0] >= lo)
-        & (hsv[:, 0] <= hi)
-        & (hsv[:, 1] >= config.min_saturation)
-        & (hsv[:, 2] >= config.min_value)
-    )
+def summary(pixels: np.ndarray, config: DetectorConfig) -> dict:
+    """Saturation and value quartiles (0..1) of ``pixels`` (N, 3) BGR, and the share that
+    passes the colour gate."""
+    if not len(pixels):
+        return {"balls": 0}
+    hsv = cv2.cvtColor(pixels.reshape(-1, 1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3) / 255.0
     q = [25, 50, 75]
     return {
-        "balls": len(hsv),
-        "saturation_quartiles": np.percentile(hsv[:, 1], q).round(2).tolist() if len(hsv) else [],
-        "value_quartiles": np.percentile(hsv[:, 2], q).round(2).tolist() if len(hsv) else [],
-        "colour_gate_passed": round(float(gate.mean()), 3) if len(hsv) else None,
+        "balls": len(pixels),
+        "saturation_quartiles": np.percentile(hsv[:, 1], q).round(2).tolist(),
+        "value_quartiles": np.percentile(hsv[:, 2], q).round(2).tolist(),
+        "colour_gate_passed": round(float(ball_coloured(pixels, config).mean()), 3),
     }
 
 
@@ -105,8 +102,8 @@ def main() -> None:
     if args.real is not None:
         report["real ball_frames"] = summary(real_samples(args.real), config)
     if args.match:
-        hsv = np.concatenate([match_samples(m, args.every) for m in args.match])
-        report["synthetic"] = summary(hsv, config) | {"matches": [m.name for m in args.match]}
+        pixels = np.concatenate([match_samples(m, args.every) for m in args.match])
+        report["synthetic"] = summary(pixels, config) | {"matches": [m.name for m in args.match]}
     print(json.dumps(report, indent=1))
 
 

@@ -370,17 +370,17 @@ def matches(tmp_path_factory):
     return root
 
 
+def _extract_args(videos: list[Path], tmp_path: Path) -> list[str]:
+    """`courtnav extract VIDEOS --out tmp/ds --oracle ORACLE`, the options after the command."""
+    return ["extract", *map(str, videos), "--out", str(tmp_path / "ds"), "--oracle", ORACLE]
+
+
 def test_cli_extract_annotate_end_to_end(matches, tmp_path):
     out = tmp_path / "ann" / "video.mp4"
     res = CliRunner().invoke(
         app,
         [
-            "extract",
-            str(matches / "a" / "match.mp4"),
-            "--out",
-            str(tmp_path / "ds"),
-            "--oracle",
-            ORACLE,
+            *_extract_args([matches / "a" / "match.mp4"], tmp_path),
             "--annotate",
             str(out),
             "--annotate-frames",
@@ -403,20 +403,8 @@ def test_cli_extract_annotate_end_to_end(matches, tmp_path):
 
 def test_cli_annotate_several_videos_one_file_each(matches, tmp_path):
     out = tmp_path / "ann.mp4"
-    videos = [str(matches / d / "match.mp4") for d in ("a", "b")]
-    res = CliRunner().invoke(
-        app,
-        [
-            "extract",
-            *videos,
-            "--out",
-            str(tmp_path / "ds"),
-            "--oracle",
-            ORACLE,
-            "--annotate",
-            str(out),
-        ],
-    )
+    videos = [matches / d / "match.mp4" for d in ("a", "b")]
+    res = CliRunner().invoke(app, [*_extract_args(videos, tmp_path), "--annotate", str(out)])
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in tmp_path.glob("*.mp4")) == ["ann_a_match.mp4", "ann_b_match.mp4"]
     assert "annotated a_match" in res.stdout
@@ -431,15 +419,7 @@ def test_cli_annotate_several_videos_one_file_each(matches, tmp_path):
     ],
 )
 def test_cli_bad_annotate_options_are_one_line_errors(matches, tmp_path, monkeypatch, capsys, args):
-    argv = [
-        "courtnav",
-        "extract",
-        str(matches / "a" / "match.mp4"),
-        "--out",
-        str(tmp_path / "ds"),
-        "--oracle",
-        ORACLE,
-    ]
+    argv = ["courtnav", *_extract_args([matches / "a" / "match.mp4"], tmp_path)]
     monkeypatch.setattr(sys, "argv", argv + [a.format(tmp=tmp_path) for a in args])
     with pytest.raises(SystemExit) as exit_info:
         main()

@@ -406,17 +406,17 @@ def colour_score(
     offs = np.arange(-1, 2)
     ys = (y[:, None, None] + offs[None, :, None]).repeat(3, 2).reshape(len(uv), 9)
     xs = (x[:, None, None] + offs[None, None, :]).repeat(3, 1).reshape(len(uv), 9)
-    now = _ball_coloured(bgr[ys, xs], config)
+    now = ball_coloured(bgr[ys, xs], config)
     if background is not None:
-        before = _ball_coloured(background[ys, xs], config)
+        before = ball_coloured(background[ys, xs], config)
     else:
         ring = np.array([(-4, -4), (-4, 0), (-4, 4), (0, -4), (0, 4), (4, -4), (4, 0), (4, 4)])
-        around = _ball_coloured(bgr[y[:, None] + ring[:, 0], x[:, None] + ring[:, 1]], config)
+        around = ball_coloured(bgr[y[:, None] + ring[:, 0], x[:, None] + ring[:, 1]], config)
         before = np.broadcast_to(around.mean(axis=1, keepdims=True) > 0.5, now.shape)
     return (now & ~before).mean(axis=1)
 
 
-def _ball_coloured(pixels: NDArray[np.uint8], config: DetectorConfig) -> NDArray[np.bool_]:
+def ball_coloured(pixels: NDArray[np.uint8], config: DetectorConfig) -> NDArray[np.bool_]:
     """(..., 3) BGR pixels -> (...) bool: hue in ``ball_hue_deg``, saturated and bright."""
     shape = pixels.shape[:-1]
     hsv = cv2.cvtColor(np.ascontiguousarray(pixels).reshape(-1, 1, 3), cv2.COLOR_BGR2HSV)
