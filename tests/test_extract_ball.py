@@ -192,6 +192,10 @@ def test_evaluate_rejects_bad_input(kwargs, match):
         (TrackConfig, {"gate_px": 0.0}),
         (TrackConfig, {"min_attached": 2}),
         (TrackConfig, {"min_brief_score": -1.0}),
+        (TrackConfig, {"gap_seed_score": -0.1}),
+        (TrackConfig, {"gap_mean_score": float("nan")}),
+        (TrackConfig, {"gap_hole": -1}),
+        (TrackConfig, {"lone_gap": 0}),
         (DetectorConfig, {"duplicate_fraction": 1.5}),
         (TrackNetConfig, {"widths": (8, 8, 8)}),
         (TrackNetConfig, {"out_channels": 3}),
@@ -429,6 +433,115 @@ def test_link_tracks_keeps_a_short_flight_after_a_hit():
     assert (res.source[30:34] == 1).all()
     assert np.hypot(*(res.uv[30:34] - path[30:34]).T).max() < 1e-6
     assert not res.visible[40:44].any()
+
+
+def _tracks_cands(
+    tracks: list[tuple[np.ndarray, float]], n: int, rng: np.random.Generator, clutter: int = 6
+) -> list[np.ndarray]:
+    """Per-frame candidates of several paths (n, 2), each with its score (NaN rows: unseen),
+    among random weak clutter."""
+    out = []
+    for f in range(n):
+        rows = [
+            np.column_stack(
+                [
+                    rng.uniform(0, 1280, clutter),
+                    rng.uniform(0, 720, clutter),
+                    rng.uniform(0.2, 1.0, clutter),
+                ]
+            )
+        ]
+        rows += [np.r_[pts[f], score][None] for pts, score in tracks if np.isfinite(pts[f]).all()]
+        c = np.vstack(rows)
+        out.append(np.column_stack([c, np.zeros((len(c), len(CAND_COLUMNS) - 3))]))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_link_tracks_bridges_the_top_of_a_toss_over_what_moves_meanwhile(seed):
+    """The ball hangs unseen for 7 frames at the top of its arc while a weaker blob moves
+    smoothly elsewhere; the selection fills the hole with that blob, but the flight into and
+    out of the hole meets on one quadratic, so the hole is bridged and the blob dropped."""
+    n = 40
+    f = np.arange(n, dtype=np.float64)
+    ball = np.column_stack([120 + 25 * f, 600 - 34 * f + 0.9 * f**2])  # top at frame 19
+    seen = ball.copy()
+    seen[16:23] = np.nan
+    other = np.column_stack([300 + 9 * f, 650 - 2.0 * f])
+    cands = _tracks_cands([(seen, 2.5), (other, 1.6)], n, np.random.default_rng(seed))
+    res = link_tracks(cands, np.zeros(n, bool), 1280)
+    assert res.visible.all()
+    assert (res.source[16:23] == 2).all()
+    assert np.hypot(*(res.uv - ball).T).max() < 1e-3
+
+
+def test_link_tracks_bridges_past_a_bounce_inside_the_fit():
+    """A gentle bounce that growth rides through leaves the tracklet's last fit window spanning
+    it; the hole after it is bridged by one quadratic through the points after the bounce and
+    those beyond the hole, not by the bent fit (which is 24 px off)."""
+    n = 45
+    f = np.arange(n, dtype=np.float64)
+    after = f - 20
+    v = np.where(after <= 0, 300 + 3 * after, 300 - 3 * after + 0.1 * after**2)
+    ball = np.column_stack([100 + 20 * f, v])
+    seen = ball.copy()
+    seen[24:32] = np.nan  # 8 frames: more than max_gap, within bridge_gap
+    res = link_tracks(
+        _tracks_cands([(seen, 2.5)], n, np.random.default_rng(0)), np.zeros(n, bool), 1280
+    )
+    assert res.visible[24:32].all()
+    assert np.hypot(*(res.uv[24:32] - ball[24:32]).T).max() < 0.5
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_link_tracks_finds_a_weak_flight_between_a_hit_and_a_bounce(seed):
+    """Twelve frames of weak blobs (score 0.6: a ball beside a player, too cluttered to seed a
+    tracklet) between a hit and a bounce are found because they lead into the flight after the
+    bounce; the same weak flight elsewhere in the frame, meeting nothing, is not."""
+    n = 60
+    f = np.arange(20, dtype=np.float64)
+    incoming = np.column_stack([200 + 10 * f, 500 - 12 * f + 0.3 * f**2])
+    g = np.arange(1.0, 13.0)  # frames 20..31, after the hit at frame 19
+    weak = incoming[-1] + np.column_stack([-9 * g, 6 * g + 0.4 * g**2])
+    h = np.arange(28.0)  # frames 32.., from the bounce at frame 32
+    bounce = incoming[-1] + np.array([-9 * 13, 6 * 13 + 0.4 * 13**2])
+    outgoing = bounce + np.column_stack([-9 * h, -14 * h + 0.4 * h**2])
+    path = np.vstack([incoming, weak, outgoing])
+    strong = path.copy()
+    strong[20:32] = np.nan
+    weak_only = np.full((n, 2), np.nan)
+    weak_only[20:32] = weak
+    decoy = weak_only + (500.0, -250.0)
+    cands = _tracks_cands(
+        [(strong, 2.5), (weak_only, 0.6), (decoy, 0.6)], n, np.random.default_rng(seed)
+    )
+    res = link_tracks(cands, np.zeros(n, bool), 1280)
+    assert (res.source[20:32] == 1).all()
+    assert np.hypot(*(res.uv - path).T).max() < 1e-6
+    # With the search of the holes off, they are lost.
+    off = link_tracks(cands, np.zeros(n, bool), 1280, TrackConfig(gap_hole=0))
+    assert not off.visible[20:32].any()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_link_tracks_drops_a_lone_end_point_after_misses(seed):
+    """The ball hides behind a player at frame 30; four frames later growth, its gate at its
+    widest, takes the player's blob 6 px off the path. That lone last point is dropped, so the
+    run before it is not filled towards it (before: five filled frames, the last 4.4 px off)."""
+    n = 45
+    f = np.arange(n, dtype=np.float64)
+    ball = np.column_stack([100 + 20 * f, 600 - 15 * f + 0.2 * f**2])
+    seen = ball.copy()
+    seen[30:] = np.nan
+    blob = np.full((n, 2), np.nan)
+    blob[34] = ball[34] + (0.0, 6.0)
+    cands = _tracks_cands([(seen, 2.5), (blob, 1.5)], n, np.random.default_rng(seed))
+    res = link_tracks(cands, np.zeros(n, bool), 1280)
+    assert res.visible[:30].all()
+    assert not res.visible[30:].any()
+    # With lone_gap above the four missed frames, the blob is kept and the run filled towards it.
+    loose = link_tracks(cands, np.zeros(n, bool), 1280, TrackConfig(lone_gap=5))
+    assert loose.visible[30:35].all()
 
 
 def test_link_tracks_rejects_bad_input():

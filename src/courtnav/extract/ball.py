@@ -36,7 +36,11 @@ Viterbi pass over the tracklets alive at each frame, so one that grew a few fram
 bounce is trimmed rather than blocking the next. Points that sit off their tracklet's local fit
 are dropped as outliers, and gaps (inside a tracklet, or between two whose fits meet, such as
 the top of a serve toss where the ball hangs too still to be seen moving) are filled along the
-fit.
+fit; a weaker tracklet that the selection put inside such a gap (a player's arm moving while
+the ball hangs unseen) is dropped for the bridge. The holes left between chosen tracklets in
+a rally are searched again with weak seeds: beside a player the ball's blob is too cluttered
+to seed a tracklet among the whole video's blobs, but a weak flight that leads into a kept
+one (into the bounce after it, out of the hit before it) is found and kept.
 
 Repeated frames (frame-rate conversion repeats every 6th frame in most real clips) are found
 by their near-zero change and get the previous frame's ball; scene cuts reset the history and
@@ -48,7 +52,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import cv2
@@ -261,8 +265,14 @@ class TrackConfig:
     frame holds one tracklet at most, and moving straight from one to another costs
     ``switch_cost``. Two chosen tracklets up to ``bridge_gap`` frames apart are joined along
     their fits where those meet (the top of a lob or a serve toss, where the ball hangs too
-    still to be seen moving). Outliers: a point farther than ``outlier_px`` + ``outlier_frac``
-    x speed from the fit of its neighbours is dropped (and filled from the fit).
+    still to be seen moving), dropping shorter tracklets chosen in between. Holes: the frames
+    between two chosen tracklets of a shot, at most ``gap_hole`` frames long, are searched
+    again with seeds of ``gap_seed_score`` and a mean of ``gap_mean_score``; a tracklet found
+    there is kept when it has ``min_detections`` points and meets a chosen one (as
+    ``min_attached`` ones do); ``gap_hole`` 0 turns the search off. Outliers: a point farther
+    than ``outlier_px`` + ``outlier_frac`` x speed from the fit of its neighbours is dropped
+    (and filled from the fit), and so is a tracklet's first or last point when ``lone_gap`` or
+    more missed frames part it from the rest (growth took it in its widest gate).
     """
 
     max_speed: float = 0.2
@@ -287,6 +297,10 @@ class TrackConfig:
     attach_gap: int = 2
     outlier_px: float = 2.0
     outlier_frac: float = 0.1
+    gap_seed_score: float = 0.3
+    gap_mean_score: float = 0.5
+    gap_hole: int = 25
+    lone_gap: int = 2
 
     def __post_init__(self) -> None:
         own = "TrackConfig"
@@ -309,6 +323,8 @@ class TrackConfig:
             "min_seed_score",
             "min_mean_score",
             "min_brief_score",
+            "gap_seed_score",
+            "gap_mean_score",
         ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
@@ -318,6 +334,8 @@ class TrackConfig:
         _check_int(own, "fit_window", self.fit_window, 3)
         _check_int(own, "max_gap", self.max_gap, 0)
         _check_int(own, "bridge_gap", self.bridge_gap, 0)
+        _check_int(own, "gap_hole", self.gap_hole, 0)
+        _check_int(own, "lone_gap", self.lone_gap, 1)
         _check_int(own, "min_detections", self.min_detections, 3)
         _check_int(own, "min_attached", self.min_attached, 3)
         _check_int(own, "attach_gap", self.attach_gap, 1)
@@ -888,9 +906,86 @@ def link_tracks(
         tracklets.append(tr)
     tracklets += _attached(short, tracklets, claimed, segment, ref, cfg)
     chosen = _select(tracklets, F, cfg)
+    extra = _gap_tracklets(chosen, cands, camera, claimed, segment, ref, cfg)
+    if extra:
+        chosen = _select(tracklets + extra, F, cfg)
     result = _assemble(chosen, F, segment, ref, cfg)
     result.tracklets = chosen
     return result
+
+
+def _gap_tracklets(
+    chosen: list[_Tracklet],
+    cands: list[FloatArray],
+    camera: FloatArray,
+    claimed: list[NDArray[np.bool_]],
+    segment: NDArray,
+    ref: float,
+    cfg: TrackConfig,
+) -> list[_Tracklet]:
+    """Tracklets of weak candidates in the frames that no chosen tracklet spans, kept only
+    where they meet a chosen one (:func:`_meet`). Beside a player (the far one's body behind
+    the ball as he hits it, a bounce at his feet) the ball's blob is weakened by the clutter
+    around it, too weak to seed a tracklet among the whole video's blobs, and the chosen
+    flight on the other side of a bounce or hit cannot grow into it. Seeded here from
+    candidates scoring ``gap_seed_score``, accepted with a mean of ``gap_mean_score``, and
+    grown only inside the hole, with ``min_detections`` points at least, a flight that leads
+    into (or out of) a kept one is found again while the same weak blobs elsewhere stay
+    ignored."""
+    F = len(cands)
+    spanned = np.zeros(F, bool)
+    for tr in chosen:
+        spanned[tr.start : tr.end + 1] = True
+    # Holes inside a rally only: between two chosen tracklets of one shot, at most
+    # ``gap_hole`` frames long (a ball unseen for longer has left play).
+    inside = np.zeros(F, bool)
+    ends = sorted((tr.start, tr.end) for tr in chosen)
+    for (_, a), (b, _) in zip(ends[:-1], ends[1:], strict=True):
+        if 1 < b - a <= cfg.gap_hole + 1 and segment[a] == segment[b]:
+            inside[a + 1 : b] = True
+    inside &= ~spanned
+    if not inside.any():
+        return []
+    # Each frame outside the holes its own shot, so that growth stops at a hole's edge.
+    holes = np.where(inside, segment, -1 - np.arange(F))
+    seed_cfg = replace(cfg, min_seed_score=cfg.gap_seed_score)
+    judge_cfg = replace(cfg, min_mean_score=cfg.gap_mean_score, min_brief_score=0.0)
+    taken = [c.copy() for c in claimed]
+    tried = [np.zeros(len(c), bool) for c in cands]
+    out: list[_Tracklet] = []
+    for t, ia, ib, ic in _seeds(cands, holes, ref, seed_cfg):
+        if not inside[t] or taken[t - 1][ia] or taken[t][ib] or taken[t + 1][ic]:
+            continue
+        # As in the first pass: a triplet inside a tracklet already followed seeds nothing.
+        if tried[t - 1][ia] and tried[t][ib] and tried[t + 1][ic]:
+            continue
+        tr = _Tracklet(
+            [t - 1, t, t + 1],
+            [ia, ib, ic],
+            [cands[t - 1][ia, :2], cands[t][ib, :2], cands[t + 1][ic, :2]],
+        )
+        _grow(tr, cands, taken, holes, ref, cfg, +1)
+        _grow(tr, cands, taken, holes, ref, cfg, -1)
+        verdict = _judge(tr, cands, camera, ref, judge_cfg)
+        if verdict is None:
+            _trim(tr, t, ref, cfg)
+            verdict = _judge(tr, cands, camera, ref, judge_cfg)
+        for f, i in zip(tr.frames, tr.idx, strict=True):
+            tried[f][i] = True
+        # Four points line up by chance among many weak blobs, and their smoothness cannot
+        # be measured (each needs four neighbours): a hole's tracklet needs more.
+        if (
+            verdict is None
+            or len(tr.frames) < cfg.min_detections
+            or not any(
+                _meet(a, b, segment, ref, cfg) for k in chosen for a, b in ((k, tr), (tr, k))
+            )
+        ):
+            continue
+        for f, i in zip(tr.frames, tr.idx, strict=True):
+            taken[f][i] = True
+        out.append(tr)
+    return out
 
 
 def _judge(
@@ -1165,24 +1260,37 @@ def _select(tracklets: list[_Tracklet], F: int, cfg: TrackConfig) -> list[_Track
 def _assemble(
     chosen: list[_Tracklet], F: int, segment: NDArray, ref: float, cfg: TrackConfig
 ) -> LinkResult:
-    uv = np.full((F, 2), np.nan)
-    source = np.zeros(F, np.int8)
-    owner = np.full(F, -1)
     outliers = 0
     fits: list[tuple[FloatArray, FloatArray]] = []
-    for k, tr in enumerate(chosen):
+    for tr in chosen:
         frames = np.asarray(tr.frames, np.float64)
         pts = np.asarray(tr.pts)
         keep = _inliers(frames, pts, ref, cfg)
+        # A lone point at either end after a run of misses is what growth took in its widest
+        # gate (often a player's blob where the ball is hidden), too weak to fill the run from.
+        kept = np.nonzero(keep)[0]
+        if len(kept) >= cfg.fit_window:
+            if frames[kept[-1]] - frames[kept[-2]] > cfg.lone_gap:
+                keep[kept[-1]] = False
+            if frames[kept[1]] - frames[kept[0]] > cfg.lone_gap:
+                keep[kept[0]] = False
         outliers += int((~keep).sum())
-        frames, pts = frames[keep], pts[keep]
-        fits.append((frames, pts))
+        fits.append((frames[keep], pts[keep]))
+    bridges, dropped = _bridges(fits, segment, ref, cfg)
+    uv = np.full((F, 2), np.nan)
+    source = np.zeros(F, np.int8)
+    owner = np.full(F, -1)
+    for k, (frames, pts) in enumerate(fits):
+        if k in dropped:
+            continue
         for f, p in zip(frames.astype(int), pts, strict=True):
             if owner[f] < 0:
                 uv[f], source[f], owner[f] = p, 1, k
     filled = 0
     # Gaps inside a tracklet: the local fit of the points on both sides.
     for k, (frames, pts) in enumerate(fits):
+        if k in dropped:
+            continue
         fi = frames.astype(int)
         for a, b in zip(fi[:-1], fi[1:], strict=True):
             if 1 < b - a <= cfg.max_gap + 1:
@@ -1192,24 +1300,101 @@ def _assemble(
                     uv[free] = _local_fit(frames, pts, free, cfg.fit_window)
                     source[free], owner[free] = 2, k
                     filled += len(free)
-    # Gaps between consecutive tracklets that meet (a bounce or a hit seen from both sides).
-    for k in range(len(fits) - 1):
-        (fa, pa), (fb, pb) = fits[k], fits[k + 1]
-        a, b = int(fa[-1]), int(fb[0])
-        if not (1 < b - a <= cfg.bridge_gap + 1) or segment[a] != segment[b]:
-            continue
-        gap = np.arange(a + 1, b)
-        from_a = _quadratic_predict(fa[-cfg.fit_window :], pa[-cfg.fit_window :], gap.astype(float))
-        from_b = _quadratic_predict(fb[: cfg.fit_window], pb[: cfg.fit_window], gap.astype(float))
-        speed = float(np.hypot(*(pa[-1] - pb[0]))) / (b - a)
-        if np.hypot(*(from_a - from_b).T).min() > cfg.gate_px * ref + cfg.gate_frac * speed:
-            continue
-        nearer_a = (gap - a) <= (b - gap)
-        uv[gap] = np.where(nearer_a[:, None], from_a, from_b)
-        source[gap] = 2
-        filled += len(gap)
+    # Gaps between tracklets that meet (a bounce or a hit seen from both sides, the top of a
+    # toss): along the fits.
+    for gap, path in bridges:
+        free = gap[source[gap] == 0]
+        uv[gap], source[gap] = path, 2
+        filled += len(free)
     visible = source > 0
     return LinkResult(uv, visible, source, len(chosen), outliers, filled)
+
+
+def _bridges(
+    fits: list[tuple[FloatArray, FloatArray]], segment: NDArray, ref: float, cfg: TrackConfig
+) -> tuple[list[tuple[NDArray, FloatArray]], set[int]]:
+    """The gaps (frames, path (G, 2)) between chosen tracklets (their inlier ``fits``, in time
+    order) up to ``bridge_gap`` frames apart whose fits meet, and the tracklets dropped because
+    they lie inside such a gap: while the ball hangs unseen at the top of a toss, the selection
+    fills the hole with whatever else moves (a player's arm, a flicker of crowd), but a ball
+    whose flight leads in and out of the hole cannot be elsewhere in between. Only tracklets
+    that weigh less than both sides (in points) are dropped this way."""
+    bridges: list[tuple[NDArray, FloatArray]] = []
+    dropped: set[int] = set()
+    k = 0
+    while k < len(fits) - 1:
+        fa, pa = fits[k]
+        step = 1
+        for m in range(k + 1, len(fits) if len(fa) else k + 1):
+            a = int(fa[-1])
+            fb, pb = fits[m]
+            if not len(fb):
+                continue
+            b = int(fb[0])
+            if b - a > cfg.bridge_gap + 1:
+                break
+            inner = range(k + 1, m)
+            if b <= a or segment[a] != segment[b]:
+                continue
+            if any(
+                len(fits[j][0]) >= min(len(fa), len(fb))
+                or int(fits[j][0][0]) <= a
+                or int(fits[j][0][-1]) >= b
+                for j in inner
+            ):
+                break
+            path = _bridge(fa, pa, fb, pb, ref, cfg)
+            if path is None:
+                continue
+            if b - a > 1:
+                bridges.append((np.arange(a + 1, b), path))
+            dropped.update(inner)
+            step = m - k
+            break
+        k += step
+    return bridges, dropped
+
+
+def _bridge(
+    fa: FloatArray, pa: FloatArray, fb: FloatArray, pb: FloatArray, ref: float, cfg: TrackConfig
+) -> FloatArray | None:
+    """The path (G, 2) over the G frames between tracklet ``a`` (frames ``fa``, points ``pa``)
+    and a later ``b``, or None when they do not continue each other. They do when one
+    quadratic fits the points next to the hole on each side (``fit_window`` of them, or as few
+    as four where more would reach back past a bounce) to within ``outlier_px``: one flight
+    with a hole in it, such as the top of a toss or a lob, where the ball hangs too still to be
+    seen moving and each side's own fit is too short to carry over the hole; the path is then that
+    fit. Or, with a bounce or a hit in between, when the two fits come within the growth gate of
+    each other somewhere in the gap (for adjacent tracklets: when either fit carried one frame
+    lands within the gate of the other's end); the path is then a's fit up to the frame where
+    the two come closest (the bounce or the hit) and b's after it."""
+    a, b = int(fa[-1]), int(fb[0])
+    w = cfg.fit_window
+    speed = float(np.hypot(*(pa[-1] - pb[0]))) / (b - a)
+    gate = cfg.gate_px * ref + cfg.gate_frac * speed
+    gap = np.arange(a + 1, b).astype(float)
+    # Shorter ends are tried too: a side's fit window may reach back past a bounce.
+    for na, nb in sorted(
+        ((x, y) for x in range(4, min(w, len(fa)) + 1) for y in range(4, min(w, len(fb)) + 1)),
+        key=lambda ab: -sum(ab),
+    ):
+        both_f, both_p = np.r_[fa[-na:], fb[:nb]], np.vstack([pa[-na:], pb[:nb]])
+        resid = np.hypot(*(_quadratic_predict(both_f, both_p, both_f) - both_p).T)
+        if resid.max() <= cfg.outlier_px * ref:
+            return _quadratic_predict(both_f, both_p, gap)
+    if not len(gap):
+        to_b = _quadratic_predict(fa[-w:], pa[-w:], fb[:1])[0]
+        to_a = _quadratic_predict(fb[:w], pb[:w], fa[-1:])[0]
+        ok = min(math.hypot(*(to_b - pb[0])), math.hypot(*(to_a - pa[-1]))) <= gate
+        return np.zeros((0, 2)) if ok else None
+    from_a = _quadratic_predict(fa[-w:], pa[-w:], gap)
+    from_b = _quadratic_predict(fb[:w], pb[:w], gap)
+    apart = np.hypot(*(from_a - from_b).T)
+    if apart.min() > gate:
+        return None
+    # The bounce or hit is where the two paths meet: a's before it, b's after.
+    turn = int(np.argmin(apart))
+    return np.where((np.arange(len(gap)) <= turn)[:, None], from_a, from_b)
 
 
 def _local_fit(frames: FloatArray, pts: FloatArray, at: NDArray, window: int) -> FloatArray:
