@@ -11,14 +11,17 @@ Real: the shared ATP clips' original sound through `detect_file`, against the hi
 
 Run with::
 
-    python bench/bench_hits.py --model /tmp/m.safetensors --seeds 7001 7002 7003 7004 \
+    python bench/bench_hits.py --model /tmp/m.safetensors --seeds $(seq 7001 7012) \
         --cache /tmp/hits-eval [--real ../shared/real] [--threshold 0.5]
     python bench/bench_hits.py --model /tmp/m.safetensors --seeds 6001 6002 6003 --sweep
 
-Train the model first: ``courtnav synth hits --out CLIPS --seed 1`` then
-``courtnav hits train CLIPS --out /tmp/m.safetensors --epochs 12``. Seeds 7001 and up are
-kept for evaluation: no training clip or tuning run uses them; peak picking is tuned with
-``--sweep`` on seeds 6001-6003.
+Train the model first: ``courtnav synth hits --out CLIPS --seed 1`` (clips, and 32 match
+tracks in CLIPS/rallies) then ``courtnav hits train CLIPS --out /tmp/m.safetensors --epochs
+12``, which fits the rally context on the tracks and picks its threshold by
+cross-validation over them. Seeds 7001-7012 are kept for evaluation: no training clip,
+track or tuning run uses them; the plain peak picking (``--no-context``) is tuned with
+``--sweep`` on seeds 6001-6003. ``--fit-context TRACKS`` fits a context onto a model trained
+without one (as training would have, the classifier being the same).
 """
 
 from __future__ import annotations
@@ -165,11 +168,24 @@ def real(detector: HitDetector, root: Path, threshold) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", type=Path, required=True)
-    ap.add_argument("--seeds", type=int, nargs="*", default=[7001, 7002, 7003, 7004])
+    ap.add_argument("--seeds", type=int, nargs="*", default=list(range(7001, 7013)))
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--cache", type=Path, default=None)
     ap.add_argument("--real", type=Path, default=None, help="the shared real folder")
     ap.add_argument("--threshold", type=float, default=None)
+    ap.add_argument(
+        "--no-context",
+        action="store_true",
+        help="peak picking on the window probabilities alone, ignoring a rally context",
+    )
+    ap.add_argument(
+        "--fit-context",
+        type=Path,
+        default=None,
+        metavar="TRACKS",
+        help="first fit the rally context on these tracks (as `courtnav hits train` does on "
+        "CLIPS/rallies), replacing the model's",
+    )
     ap.add_argument(
         "--contrast",
         default=None,
@@ -182,6 +198,10 @@ def main() -> None:
     )
     args = ap.parse_args()
     detector = HitDetector.load(args.model)
+    if args.fit_context is not None:
+        print(json.dumps({"fit_context": detector.fit_context(args.fit_context)}), flush=True)
+    if args.no_context:
+        detector.context = None
     if args.contrast is not None:
         from dataclasses import replace
 
@@ -190,7 +210,9 @@ def main() -> None:
     t0 = time.perf_counter()
     report = {
         "model": str(args.model),
-        "threshold": args.threshold or detector.detection.threshold,
+        "context": detector.context is not None,
+        "threshold": args.threshold
+        or (detector.context.config if detector.context else detector.detection).threshold,
         "min_contrast_db": detector.detection.min_contrast_db,
     }
     if args.sweep:

@@ -39,13 +39,16 @@ def test_synth_match_json(tmp_path):
 
 
 def test_synth_hits(tmp_path):
+    out = tmp_path / "clips"
     res = run(
-        "hits", "--out", str(tmp_path / "clips"), "--n-hits", "5", "--n-non-hits", "7", "--json"
-    )
+        "hits", "--out", str(out), "--n-hits", "5", "--n-non-hits", "7",
+        "--tracks", "1", "--track-seconds", "10", "--json",
+    )  # fmt: skip
     assert res.returncode == 0, res.stderr
     summary = json.loads(res.stdout)
-    labels = (tmp_path / "clips" / "labels.csv").read_text().splitlines()
-    assert len(labels) == 1 + 5 + 7 and summary["hits"] == 5
+    labels = (out / "labels.csv").read_text().splitlines()
+    assert len(labels) == 1 + 5 + 7 and summary["hits"] == 5 and summary["tracks"] == 1
+    assert sorted(p.name for p in (out / "rallies").iterdir()) == ["labels.csv", "track_000.flac"]
 
 
 def test_bad_options_are_one_line_errors(tmp_path):

@@ -394,6 +394,83 @@ def test_load_missing_file(tmp_path):
         HitDetector.load(tmp_path / "none.safetensors")
 
 
+# -- rally context ---------------------------------------------------------------------------
+
+
+def write_clean_tracks(root: Path, seeds) -> Path:
+    """`clean_track`s as FLAC beside labels.csv (file,t): the rally tracks layout."""
+    root.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for seed in seeds:
+        x, hits, _ = clean_track(seed, duration=12.0)
+        name = f"track_{seed}.flac"
+        sf.write(root / name, x, SR, subtype="PCM_16", format="FLAC")
+        rows += [(name, f"{t:.6f}") for t in hits]
+    with open(root / "labels.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(("file", "t"))
+        writer.writerows(rows)
+    return root
+
+
+@pytest.fixture(scope="module")
+def with_context(tiny, tmp_path_factory) -> HitDetector:
+    root = tmp_path_factory.mktemp("rallies")
+    detector = HitDetector.load(tiny.save(root / "tiny.safetensors"))
+    detector.fit_context(write_clean_tracks(root / "tracks", (21, 22, 23, 24)))
+    return detector
+
+
+def test_fit_context_picks_its_threshold_by_cross_validation(with_context):
+    info = with_context.info["context"]
+    assert info["tracks"] == 4 and info["folds"] == 4
+    assert with_context.context.config.threshold == info["threshold"]
+    assert info["cv_f1"] == 1.0
+    for seed in (25, 26):
+        x, hits, bounces = clean_track(seed)
+        pred = with_context.detect(x, SR)
+        r = evaluate_hits(pred, hits)
+        assert r["f1"] == 1.0, (pred, hits, bounces)
+        assert np.max(np.abs(r["offsets"])) < 0.003
+
+
+def test_context_survives_save_and_load(with_context, tiny, tmp_path):
+    path = with_context.save(tmp_path / "ctx.safetensors")
+    loaded = HitDetector.load(path)
+    assert loaded.context.config == with_context.context.config
+    np.testing.assert_array_equal(loaded.context.weight, with_context.context.weight)
+    x, _, _ = clean_track(27)
+    np.testing.assert_array_equal(loaded.detect(x, SR), with_context.detect(x, SR))
+    # Without it, detection is the plain peak picking of the same classifier.
+    np.testing.assert_array_equal(loaded.detect(x, SR, use_context=False), tiny.detect(x, SR))
+    # A model saved without a context loads without one.
+    assert HitDetector.load(tiny.save(tmp_path / "plain.safetensors")).context is None
+
+
+def test_train_fits_the_context_from_a_rallies_folder(few_clips, tmp_path):
+    import shutil
+
+    clips = tmp_path / "clips"
+    shutil.copytree(few_clips, clips)
+    write_clean_tracks(clips / "rallies", (31, 32))
+    detector = HitDetector.train(clips, training=HitTrainConfig(epochs=2, seed=1))
+    assert detector.context is not None and detector.info["context"]["tracks"] == 2
+    assert HitDetector.train(few_clips, training=HitTrainConfig(epochs=2)).context is None
+
+
+def test_fit_context_errors(tiny, tmp_path):
+    detector = HitDetector.load(tiny.save(tmp_path / "m.safetensors"))
+    with pytest.raises(UserError, match="labels.csv is missing"):
+        detector.fit_context(tmp_path / "absent")
+    root = write_clean_tracks(tmp_path / "no_hits", (41,))
+    (root / "labels.csv").write_text("file,t\ntrack_41.flac,\n")
+    with pytest.raises(UserError, match="cannot fit the rally context"):
+        detector.fit_context(root)
+    assert detector.context is None
+    with pytest.raises(ValueError, match="folds"):
+        detector.fit_context(root, folds=1)
+
+
 # -- command line ----------------------------------------------------------------------------
 
 
@@ -432,6 +509,7 @@ def test_cli_train(few_clips, tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert summary["model"] == str(model) and summary["clips"] == 16
+    assert summary["context"] is None  # no rallies/ beside the clips
     assert HitDetector.load(model).info["training"]["seed"] == 4
     res = CliRunner().invoke(app, ["train", str(tmp_path / "absent"), "--out", str(model)])
     assert isinstance(res.exception, UserError)
@@ -458,9 +536,11 @@ def test_cli_detect(tiny, tmp_path):
 @pytest.fixture(scope="module")
 def synthetic_model(tmp_path_factory) -> HitDetector:
     from courtnav.synth.audio import write_hit_clips
+    from courtnav.synth.rally_tracks import RALLIES_DIR, write_rally_tracks
 
-    # The defaults of `courtnav synth hits` (2,400 + 4,800 clips).
+    # The defaults of `courtnav synth hits` (2,400 + 4,800 clips, 32 five-minute tracks).
     clips = write_hit_clips(tmp_path_factory.mktemp("synthetic") / "clips", 2400, 4800, seed=1)
+    write_rally_tracks(clips / RALLIES_DIR, 32, 300.0, seed=1)
     return HitDetector.train(clips, training=HitTrainConfig(epochs=12))
 
 
@@ -484,7 +564,9 @@ def test_hits_in_held_out_matches(synthetic_model):
 
     totals = {"all": [0, 0, 0], "audible": [0, 0, 0]}
     offsets = []
-    for seed in (7001, 7002):  # training clips used seed 1; no match seed was looked at
+    # Training clips and tracks used seed 1 (the tracks' matches are drawn from seeds of
+    # 100,000 and up); these matches are only ever evaluated on.
+    for seed in range(7001, 7013):
         script = generate_match(300.0, 25.0, seed)
         full = render_audio(script, 300.0, 48000, seed=seed)
         hits_only = render_audio(
@@ -509,12 +591,12 @@ def test_hits_in_held_out_matches(synthetic_model):
     print(
         f"\nheld-out matches: {totals} F1 {f1}; |offset| median {np.median(offsets) * 1e3:.2f} ms"
     )
-    # Measured (bench/bench_hits.py, same clips and training, default peak picking): all
-    # hits tp/fp/fn 63/2/7, F1 0.933; audible 63/2/5, F1 0.947 (68 of 70 audible). The goal
-    # is F1 0.95; most misses are soft hits at the crowd's level, most false alarms bounces
-    # near the microphone.
-    assert f1["all"] >= 0.85
-    assert f1["audible"] >= 0.85
+    # Measured (bench/bench_hits.py on these 12 matches, models of three training seeds with
+    # the rally context from 32 tracks): F1 all 0.956-0.959, audible 0.962-0.966; without
+    # the context 0.918-0.927. The goal is 0.95; the bound leaves room for the spread of
+    # training runs.
+    assert f1["all"] >= 0.94
+    assert f1["audible"] >= 0.945
     assert np.percentile(offsets, 95) < 0.005
 
 

@@ -65,6 +65,7 @@ def train(
         "val_loss": round(info["val_loss"], 5),
         "val_accuracy": round(info["val_accuracy"], 4),
         "val_hit_recall": round(info["val_hit_recall"], 4),
+        "context": info.get("context"),
     }
     if as_json:
         typer.echo(json.dumps(summary))
@@ -74,6 +75,15 @@ def train(
             f"val accuracy {summary['val_accuracy']:.1%}, "
             f"hit recall {summary['val_hit_recall']:.1%}"
         )
+        context = summary["context"]
+        if context is None:
+            typer.echo(f"no rally context: {clips_dir}/rallies has no labels.csv")
+        elif "cv_f1" in context:
+            typer.echo(
+                f"rally context from {context['tracks']} tracks: threshold "
+                f"{context['threshold']}, {context['folds']}-fold cross-validated F1 "
+                f"{context['cv_f1']:.3f} ({context['cv_f1_without']:.3f} without it)"
+            )
 
 
 @app.command("detect")
@@ -81,7 +91,11 @@ def detect(
     video: Path = typer.Argument(..., help="Video (or audio) file whose sound to search."),
     model: Path = typer.Option(..., "--model", help="Model file from `courtnav hits train`."),
     threshold: float | None = typer.Option(
-        None, min=0.01, max=0.99, help="Hit probability threshold (default: the model's)."
+        None,
+        min=0.01,
+        max=0.99,
+        help="Hit probability threshold (default: the model's); with a rally context, the "
+        "threshold on its probability.",
     ),
     as_json: bool = typer.Option(False, "--json", help='Print {"hits": [seconds, ...]}.'),
 ) -> None:

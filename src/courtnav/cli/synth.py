@@ -67,23 +67,56 @@ def match(
 
 @app.command("hits")
 def hits(
-    out: Path = typer.Option(..., "--out", help="Directory for the WAV clips and labels.csv."),
+    out: Path = typer.Option(
+        ..., "--out", help="Directory for the WAV clips, labels.csv and rallies/."
+    ),
     # 2,400 + 4,800 clips (about 7 CPU-minutes) beat 600 + 1,200 on held-out matches: F1 0.927-0.931
     # over three training seeds against 0.912 (docs/results.md).
     n_hits: int = typer.Option(2400, min=1, help="Number of hit clips."),
     n_non_hits: int = typer.Option(4800, min=1, help="Number of non-hit clips."),
+    # 32 five-minute tracks (about 8 CPU-minutes, 220 MB): on 12 held-out matches the rally
+    # context fitted on them scored F1 0.956-0.959 over three models, on 16 tracks
+    # 0.948-0.957 (docs/results.md).
+    tracks: int = typer.Option(
+        32,
+        min=0,
+        help="Whole match sound tracks written to OUT/rallies for the rally context stage "
+        "(0: none; `courtnav hits train` then fits no context).",
+    ),
+    track_seconds: float = typer.Option(
+        300.0, min=5.0, max=7200.0, help="Length of each match track in seconds."
+    ),
     seed: int = typer.Option(0, help="Seed."),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
 ) -> None:
-    """Write labelled audio clips (hits and non-hits) for training the hit detector."""
+    """Write labelled audio clips (hits and non-hits) and whole match tracks with their hit
+    times, for training the hit detector."""
     from courtnav.synth.audio import write_hit_clips
+    from courtnav.synth.rally_tracks import RALLIES_DIR, write_rally_tracks
 
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a directory")
     path = write_hit_clips(out, n_hits, n_non_hits, seed)
-    summary = {"out": str(out), "labels": str(path), "hits": n_hits, "non_hits": n_non_hits}
+    if tracks:
+        with _progress() as bar:
+            task = bar.add_task(f"rendering {tracks} match tracks", total=tracks)
+            write_rally_tracks(
+                out / RALLIES_DIR,
+                tracks,
+                track_seconds,
+                seed,
+                progress=lambda done, total: bar.update(task, completed=done),
+            )
+    summary = {
+        "out": str(out),
+        "labels": str(path),
+        "hits": n_hits,
+        "non_hits": n_non_hits,
+        "tracks": tracks,
+    }
     typer.echo(
         json.dumps(summary)
         if as_json
         else f"wrote {n_hits} hit and {n_non_hits} non-hit clips to {out} ({path.name})"
+        + (f" and {tracks} match tracks to {out / RALLIES_DIR}" if tracks else "")
     )

@@ -33,6 +33,13 @@ kept only if its attack stands out from the half second around it (`attack_contr
 rejects claps in applause and consonants in
 commentary); each refined to the sharpest attack within `refine_s`, so hit times are good
 to a millisecond or two.
+
+Rally context. A model may also carry a rally context stage (`extract.hit_context`), fitted
+on whole match tracks with their hit times (`fit_context`; `train` fits it when the clips
+directory has a `rallies/` folder of such tracks). Then the candidates are the peaks of the
+frame probabilities over a low threshold, each kept or not by its context P(hit): what was
+heard in the seconds around it, which tells a soft far-side hit from a bright bounce near
+the microphone where the 100 ms window cannot.
 """
 
 from __future__ import annotations
@@ -56,6 +63,12 @@ from scipy.optimize import linear_sum_assignment
 from torch import nn
 
 from courtnav.errors import UserError
+from courtnav.extract.hit_context import (
+    ContextConfig,
+    RallyContext,
+    candidate_peaks,
+    context_features,
+)
 
 MODEL_FORMAT = "courtnav-hit-detector"
 MODEL_VERSION = 1
@@ -796,6 +809,7 @@ class HitDetector:
         std: np.ndarray,
         detection: HitDetectConfig | None = None,
         info: dict | None = None,
+        context: RallyContext | None = None,
     ) -> None:
         mean = np.asarray(mean, dtype=np.float32).reshape(-1)
         std = np.asarray(std, dtype=np.float32).reshape(-1)
@@ -811,6 +825,8 @@ class HitDetector:
         self.std = std
         self.detection = detection if detection is not None else HitDetectConfig()
         self.info = dict(info or {})
+        # The rally context stage (None: peak picking on the window probabilities alone).
+        self.context = context
 
     # -- training --------------------------------------------------------------------------
 
@@ -853,7 +869,110 @@ class HitDetector:
                 )
         model, mean, std, info = _fit(x_train, y_train, x_val, y_val, features, training, progress)
         info = {"clips": len(clips), **info}
-        return cls(model, features, mean, std, detection, info)
+        detector = cls(model, features, mean, std, detection, info)
+        from courtnav.synth.rally_tracks import RALLIES_DIR
+
+        rallies = Path(clips_dir) / RALLIES_DIR
+        if (rallies / "labels.csv").is_file():
+            detector.fit_context(rallies, seed=training.seed)
+        return detector
+
+    def fit_context(
+        self,
+        tracks_dir: str | os.PathLike,
+        config: ContextConfig | None = None,
+        folds: int = 4,
+        seed: int = 0,
+        tolerance: float = 0.04,
+    ) -> dict:
+        """Fit the rally context stage on the labelled tracks of `tracks_dir` (the layout of
+        `courtnav.synth.rally_tracks`) and use it from now on; returns what was measured.
+
+        The threshold is chosen by cross-validation over whole tracks: the tracks are dealt
+        into `folds` groups, each group's candidates scored by a model fitted on the others,
+        and the threshold is the one with the best F1 (hits within `tolerance`) over all of
+        them. The weights are then fitted on every track. With one track the threshold is
+        `config.threshold`. UserError for an unreadable directory or candidates of one kind
+        only.
+        """
+        from courtnav.synth.rally_tracks import read_rally_tracks
+
+        config = config if config is not None else ContextConfig()
+        if isinstance(folds, bool) or not isinstance(folds, int) or folds < 2:
+            raise ValueError(f"folds must be an int >= 2, got {folds!r}")
+        try:
+            tracks = read_rally_tracks(tracks_dir)
+        except (FileNotFoundError, ValueError) as exc:
+            raise UserError(str(exc)) from exc
+        if not tracks:
+            raise UserError(f"{tracks_dir}: labels.csv lists no tracks")
+        curves, feats, labels = [], [], []
+        for track in tracks:
+            x = _read_clip(track.path, self.features)
+            times, p, attack = self._probabilities(x)
+            peaks = candidate_peaks(times, p, config)
+            near = np.abs(times[peaks][:, None] - track.hits[None, :]) <= tolerance
+            curves.append((x, times, p, attack, peaks, track.hits))
+            feats.append(context_features(times, p, attack, peaks, config))
+            labels.append(near.any(axis=1).astype(np.int64))
+
+        def fit(which: Sequence[int]) -> RallyContext:
+            x = np.concatenate([feats[k] for k in which])
+            y = np.concatenate([labels[k] for k in which])
+            try:
+                return RallyContext.fit(x, y, config)
+            except ValueError as exc:
+                raise UserError(f"{tracks_dir}: cannot fit the rally context ({exc})") from exc
+
+        context = fit(range(len(curves)))
+        info: dict[str, Any] = {"tracks": len(curves)}
+        if len(curves) > 1:
+            rate = self.features.sample_rate
+            group = np.random.default_rng(seed).permutation(len(curves)) % min(folds, len(curves))
+            held_out = [np.zeros(0)] * len(curves)
+            for g in np.unique(group):
+                model = fit(np.flatnonzero(group != g))
+                for k in np.flatnonzero(group == g):
+                    held_out[k] = model.probabilities(feats[k])
+
+            def f1(threshold: float, plain: bool = False) -> float:
+                tp = fp = fn = 0
+                for k, (x, times, p, attack, peaks, hits) in enumerate(curves):
+                    if plain:
+                        det = replace(self.detection, threshold=threshold)
+                        pred = pick_hits(x, rate, times, p, det, attack)
+                    else:
+                        keep = held_out[k] >= threshold
+                        pred = _refine_kept(
+                            x, rate, times[peaks[keep]], held_out[k][keep], self.detection,
+                            config.nms_s,
+                        )  # fmt: skip
+                    r = evaluate_hits(pred, hits, tolerance)
+                    tp, fp, fn = tp + r["tp"], fp + r["fp"], fn + r["fn"]
+                return 2 * tp / max(2 * tp + fp + fn, 1)
+
+            grid = np.round(np.arange(0.1, 0.951, 0.05), 2)
+            scores = np.array([f1(float(t)) for t in grid])
+            # The middle of the best thresholds: where F1 is flat, the edge of the run is the
+            # threshold most likely to lose on other tracks.
+            tied = grid[scores >= scores.max() - 1e-9]
+            best = float(tied[len(tied) // 2])
+            context = RallyContext(
+                replace(config, threshold=best),
+                context.mean,
+                context.std,
+                context.weight,
+                context.bias,
+            )
+            info |= {
+                "folds": int(min(folds, len(curves))),
+                "threshold": best,
+                "cv_f1": round(float(scores.max()), 4),
+                "cv_f1_without": round(f1(self.detection.threshold, plain=True), 4),
+            }
+        self.context = context
+        self.info["context"] = info
+        return info
 
     # -- files -----------------------------------------------------------------------------
 
@@ -867,9 +986,13 @@ class HitDetector:
         }
         tensors["feature_mean"] = torch.from_numpy(self.mean.copy())
         tensors["feature_std"] = torch.from_numpy(self.std.copy())
+        if self.context is not None:
+            for name, value in self.context.arrays().items():
+                tensors[f"context.{name}"] = torch.from_numpy(value)
         config = {
             "features": asdict(self.features),
             "detection": asdict(self.detection),
+            "context": asdict(self.context.config) if self.context is not None else None,
             "hidden": list(_HIDDEN),
             "dropout": float(self.model.net[2].p),
             "info": self.info,
@@ -919,6 +1042,16 @@ class HitDetector:
             model.load_state_dict(state, strict=True)
             if not all(torch.isfinite(v).all() for v in state.values()):
                 raise ValueError("non-finite weights")
+            context = None
+            if config.get("context") is not None:
+                context = RallyContext.from_arrays(
+                    _from_dict(ContextConfig, config["context"]),
+                    {
+                        k[len("context.") :]: v.numpy()
+                        for k, v in tensors.items()
+                        if k.startswith("context.")
+                    },
+                )
             return cls(
                 model,
                 features,
@@ -926,6 +1059,7 @@ class HitDetector:
                 tensors["feature_std"].numpy(),
                 detection,
                 config.get("info", {}),
+                context,
             )
         except (KeyError, TypeError, ValueError, RuntimeError, json.JSONDecodeError) as exc:
             raise UserError(
@@ -965,25 +1099,42 @@ class HitDetector:
         return frame_times(len(frames), cfg), p, attack.astype(np.float64)
 
     def detect(
-        self, samples: np.ndarray, sample_rate: int, threshold: float | None = None
+        self,
+        samples: np.ndarray,
+        sample_rate: int,
+        threshold: float | None = None,
+        use_context: bool = True,
     ) -> np.ndarray:
         """Hit times in seconds from the first sample of `samples` `(N,)` or `(N, C)`: `(K,)`
-        float64, ascending."""
+        float64, ascending.
+
+        With a rally context stage (and `use_context`), candidates are kept by their context
+        P(hit) and `threshold` overrides the context's; otherwise by their window P(hit) and
+        `threshold` overrides `detection.threshold`.
+        """
+        x = resample_for(samples, sample_rate, self.features)
+        times, p, attack = self._probabilities(x)
+        rate = self.features.sample_rate
+        if self.context is not None and use_context:
+            return pick_hits_in_context(
+                x, rate, times, p, attack, self.context, self.detection, threshold
+            )
         det = self.detection
         if threshold is not None:
             det = replace(det, threshold=threshold)
-        x = resample_for(samples, sample_rate, self.features)
-        times, p, attack = self._probabilities(x)
-        return pick_hits(x, self.features.sample_rate, times, p, det, attack)
+        return pick_hits(x, rate, times, p, det, attack)
 
     def detect_file(
-        self, video_path: str | os.PathLike, threshold: float | None = None
+        self,
+        video_path: str | os.PathLike,
+        threshold: float | None = None,
+        use_context: bool = True,
     ) -> np.ndarray:
         """Hit times (s, on the video's clock) in the sound of a video or audio file: `(K,)`."""
         from courtnav.extract.media import read_audio
 
         x, rate = read_audio(video_path, self.features.sample_rate, mono=True)
-        return self.detect(x, rate, threshold)
+        return self.detect(x, rate, threshold, use_context)
 
 
 def pick_hits(
@@ -1021,6 +1172,44 @@ def pick_hits(
         peaks = peaks[contrast >= config.min_contrast_db]
     hit_t = refine_onsets(x, sample_rate, times[peaks], config.refine_s, config.refine_highpass_hz)
     return _suppress(hit_t, p[peaks], config.nms_s)
+
+
+def pick_hits_in_context(
+    x: np.ndarray,
+    sample_rate: int,
+    times: np.ndarray,
+    p: np.ndarray,
+    attack: np.ndarray,
+    context: RallyContext,
+    detection: HitDetectConfig,
+    threshold: float | None = None,
+) -> np.ndarray:
+    """Hit times `(K,)` ascending: the candidates of `p` `(T,)` whose rally context P(hit)
+    is at least `threshold` (default `context.config.threshold`), refined to their attack in
+    `x` `(N,)` as `pick_hits` does with `detection`'s refinement settings, one per
+    `context.config.nms_s` (the most probable)."""
+    threshold = context.config.threshold if threshold is None else float(threshold)
+    if not 0.0 < threshold < 1.0:
+        raise ValueError(f"threshold must be in (0, 1), got {threshold}")
+    peaks, probability = context.score(times, p, attack)
+    keep = probability >= threshold
+    return _refine_kept(
+        x, sample_rate, times[peaks[keep]], probability[keep], detection, context.config.nms_s
+    )
+
+
+def _refine_kept(
+    x: np.ndarray,
+    sample_rate: int,
+    times: np.ndarray,
+    scores: np.ndarray,
+    detection: HitDetectConfig,
+    nms_s: float,
+) -> np.ndarray:
+    """Kept candidates at `times` `(K,)` refined to their attack, the best-scoring one per
+    `nms_s`: `(K',)` ascending."""
+    hit_t = refine_onsets(x, sample_rate, times, detection.refine_s, detection.refine_highpass_hz)
+    return _suppress(hit_t, scores, nms_s)
 
 
 def attack_contrast(attack: np.ndarray, frames: np.ndarray, context: int) -> np.ndarray:
@@ -1152,6 +1341,7 @@ __all__ = [
     "frame_features",
     "frame_times",
     "pick_hits",
+    "pick_hits_in_context",
     "refine_onsets",
     "resample_for",
     "valid_centres",
