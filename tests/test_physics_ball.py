@@ -256,6 +256,18 @@ def test_a_ball_fired_into_the_net_drops_on_its_own_side() -> None:
     assert traj.position[-1, 2] == pytest.approx(R)  # bounced to rest at the foot of the net
 
 
+def test_a_rising_ball_does_not_climb_the_net() -> None:
+    # Still rising at some 2.5 m/s when it meets the net 0.7 m up (free, 0.3 m higher).
+    traj = simulate_ball((0.0, 3.0, 0.2), (0.0, -20.0, 4.0), (0.0, 0.0, 0.0), duration=3.0)
+    assert traj.velocity[np.searchsorted(traj.t, traj.net_hit_t) - 1, 2] > 2.0
+    assert traj.net_hit_t is not None
+    hit = np.searchsorted(traj.t, traj.net_hit_t)
+    z_hit = traj.position[hit, 2]
+    assert 0.3 < z_hit < net_top_z(0.0)
+    assert traj.position[hit:, 2].max() <= z_hit + 0.02
+    assert traj.position[-1, 2] == pytest.approx(R)
+
+
 @pytest.mark.parametrize("x", [NET_POST_X + 0.3, -(NET_POST_X + 0.3)])
 def test_a_low_ball_outside_the_posts_passes(x) -> None:
     traj = simulate_ball((x, 6.0, 0.6), (0.0, -20.0, 0.0), duration=0.6)

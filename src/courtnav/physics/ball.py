@@ -31,9 +31,10 @@ Events:
   (z held at `radius`, only air drag acts, no lift; there is no rolling resistance).
 - Net: the centre crosses `y = 0` below `net_top_z(x)` with `|x| <= NET_POST_X`. Net-cord
   touches where the centre passes above the tape are not modelled. The net catches the ball:
-  it loses its horizontal velocity and its spin, keeps its vertical velocity, and is moved to
+  it loses its horizontal velocity, its spin and any upward velocity (the mesh gives and
+  swallows the blow; a ball does not climb a net), keeps a downward one, and is moved to
   touch the net (`|y| = radius`) on the side it came from. It then drops straight down and
-  bounces in place, never reaching the other side.
+  bounces in place, never reaching the other side or rising above where it hit.
 """
 
 from __future__ import annotations
@@ -469,6 +470,7 @@ class _Simulation:
         at[1, cols] = side[cols] * self.p.radius
         at[3, cols] = 0.0
         at[4, cols] = 0.0
+        at[5, cols] = np.minimum(at[5, cols], 0.0)
         at[6:9, cols] = 0.0
         self.net_hit_t[balls[cols]] = t_event[cols]
 
