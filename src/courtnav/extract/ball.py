@@ -880,20 +880,7 @@ def link_tracks(
         # just after the hit must still get its turn.)
         if (tried[t - 1][ia] and tried[t][ib] and tried[t + 1][ic]) or claimed[t][ib]:
             continue
-        tr = _Tracklet(
-            [t - 1, t, t + 1],
-            [ia, ib, ic],
-            [cands[t - 1][ia, :2], cands[t][ib, :2], cands[t + 1][ic, :2]],
-        )
-        _grow(tr, cands, claimed, segment, ref, cfg, +1)
-        _grow(tr, cands, claimed, segment, ref, cfg, -1)
-        verdict = _judge(tr, cands, camera, ref, cfg)
-        if verdict is None:
-            # Rejected: perhaps only for the junk it grew into at an end (past a hit, into an
-            # occlusion); judged again without it. Kept ones stay whole, so the gaps that
-            # their outliers leave are filled along their fit.
-            _trim(tr, t, ref, cfg)
-            verdict = _judge(tr, cands, camera, ref, cfg)
+        tr, verdict = _follow((t, ia, ib, ic), cands, camera, claimed, segment, ref, cfg, cfg)
         for f, i in zip(tr.frames, tr.idx, strict=True):
             tried[f][i] = True
         if verdict is None:
@@ -959,17 +946,8 @@ def _gap_tracklets(
         # As in the first pass: a triplet inside a tracklet already followed seeds nothing.
         if tried[t - 1][ia] and tried[t][ib] and tried[t + 1][ic]:
             continue
-        tr = _Tracklet(
-            [t - 1, t, t + 1],
-            [ia, ib, ic],
-            [cands[t - 1][ia, :2], cands[t][ib, :2], cands[t + 1][ic, :2]],
-        )
-        _grow(tr, cands, taken, holes, ref, cfg, +1)
-        _grow(tr, cands, taken, holes, ref, cfg, -1)
-        verdict = _judge(tr, cands, camera, ref, judge_cfg)
-        if verdict is None:
-            _trim(tr, t, ref, cfg)
-            verdict = _judge(tr, cands, camera, ref, judge_cfg)
+        seed = (t, ia, ib, ic)
+        tr, verdict = _follow(seed, cands, camera, taken, holes, ref, cfg, judge_cfg)
         for f, i in zip(tr.frames, tr.idx, strict=True):
             tried[f][i] = True
         # Four points line up by chance among many weak blobs, and their smoothness cannot
@@ -986,6 +964,36 @@ def _gap_tracklets(
             taken[f][i] = True
         out.append(tr)
     return out
+
+
+def _follow(
+    seed: tuple[int, int, int, int],
+    cands: list[FloatArray],
+    camera: FloatArray,
+    claimed: list[NDArray[np.bool_]],
+    segment: NDArray,
+    ref: float,
+    cfg: TrackConfig,
+    judge_cfg: TrackConfig,
+) -> tuple[_Tracklet, str | None]:
+    """The tracklet grown both ways from a seed triplet `(t, ia, ib, ic)` (candidates of
+    frames t-1, t, t+1) through unclaimed candidates, and `_judge`'s verdict on it under
+    `judge_cfg`. A rejected one is judged again after `_trim`: perhaps it was rejected only
+    for the junk it grew into at an end (past a hit, into an occlusion). Kept ones stay
+    whole, so the gaps that their outliers leave are filled along their fit."""
+    t, ia, ib, ic = seed
+    tr = _Tracklet(
+        [t - 1, t, t + 1],
+        [ia, ib, ic],
+        [cands[t - 1][ia, :2], cands[t][ib, :2], cands[t + 1][ic, :2]],
+    )
+    _grow(tr, cands, claimed, segment, ref, cfg, +1)
+    _grow(tr, cands, claimed, segment, ref, cfg, -1)
+    verdict = _judge(tr, cands, camera, ref, judge_cfg)
+    if verdict is None:
+        _trim(tr, t, ref, cfg)
+        verdict = _judge(tr, cands, camera, ref, judge_cfg)
+    return tr, verdict
 
 
 def _judge(

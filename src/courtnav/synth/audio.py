@@ -49,7 +49,6 @@ import csv
 import io
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -1553,12 +1552,12 @@ def write_hit_clips(
             )
             rows.append((name, "none", ""))
         _write_wav(out / name, x, sample_rate)
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".labels-", suffix=".csv")
-    with os.fdopen(fd, "w", newline="") as f:
+    from courtnav.data.schema import atomic_write
+
+    with atomic_write(out / "labels.csv") as f:
         writer = csv.writer(f)
         writer.writerow(LABELS_HEADER)
         writer.writerows(rows)
-    os.replace(tmp, out / "labels.csv")
     return out
 
 

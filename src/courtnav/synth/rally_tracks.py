@@ -16,7 +16,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -102,12 +101,12 @@ def write_rally_tracks(
         rows += [(name, f"{t:.6f}") for t in heard] or [(name, "")]
         if progress is not None:
             progress(k + 1, n_tracks)
-    fd, tmp_labels = tempfile.mkstemp(dir=out, prefix=".labels-", suffix=".csv")
-    with os.fdopen(fd, "w", newline="") as f:
+    from courtnav.data.schema import atomic_write
+
+    with atomic_write(out / "labels.csv") as f:
         writer = csv.writer(f)
         writer.writerow(TRACK_LABELS_HEADER)
         writer.writerows(rows)
-    os.replace(tmp_labels, out / "labels.csv")
     return out
 
 
