@@ -453,8 +453,19 @@ def test_train_fits_the_context_from_a_rallies_folder(few_clips, tmp_path):
     clips = tmp_path / "clips"
     shutil.copytree(few_clips, clips)
     write_clean_tracks(clips / "rallies", (31, 32))
-    detector = HitDetector.train(clips, training=HitTrainConfig(epochs=2, seed=1))
+    seen = []
+    detector = HitDetector.train(
+        clips,
+        training=HitTrainConfig(epochs=2, seed=1),
+        context_progress=lambda *a: seen.append(a),
+    )
     assert detector.context is not None and detector.info["context"]["tracks"] == 2
+    assert seen == [(1, 2), (2, 2)]
+    res = CliRunner().invoke(
+        app, ["train", str(clips), "--out", str(tmp_path / "m.st"), "--epochs", "2"]
+    )
+    assert res.exit_code == 0, res.output
+    assert "rally context from 2 tracks" in res.stdout
     assert HitDetector.train(few_clips, training=HitTrainConfig(epochs=2)).context is None
 
 

@@ -36,13 +36,15 @@ def train(
     with Progress(
         TextColumn("{task.description}"),
         BarColumn(),
-        TextColumn("epoch {task.completed}/{task.total}"),
+        TextColumn("{task.fields[unit]} {task.completed}/{task.total}"),
         TextColumn("{task.fields[losses]}"),
         TimeRemainingColumn(),
         console=console,
         transient=as_json,
     ) as bar:
-        task = bar.add_task(f"training on {clips_dir}", total=epochs, losses="reading clips")
+        task = bar.add_task(
+            f"training on {clips_dir}", total=epochs, unit="epoch", losses="reading clips"
+        )
 
         def tick(epoch: int, total: int, train_loss: float, val_loss: float) -> None:
             bar.update(
@@ -51,8 +53,21 @@ def train(
                 losses=f"train loss {train_loss:.4f}  val loss {val_loss:.4f}",
             )
 
+        context_task = None
+
+        def context_tick(done: int, total: int) -> None:
+            nonlocal context_task
+            if context_task is None:
+                context_task = bar.add_task(
+                    "fitting the rally context", total=total, unit="track", losses=""
+                )
+            bar.update(context_task, completed=done)
+
         detector = HitDetector.train(
-            clips_dir, training=HitTrainConfig(epochs=epochs, seed=seed), progress=tick
+            clips_dir,
+            training=HitTrainConfig(epochs=epochs, seed=seed),
+            progress=tick,
+            context_progress=context_tick,
         )
     detector.save(out)
     info = detector.info

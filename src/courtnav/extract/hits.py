@@ -838,10 +838,12 @@ class HitDetector:
         training: HitTrainConfig | None = None,
         detection: HitDetectConfig | None = None,
         progress: TrainProgress | None = None,
+        context_progress: Callable[[int, int], None] | None = None,
     ) -> HitDetector:
         """Train on the labelled clips of `clips_dir` (labels.csv + audio files, the layout of
-        `courtnav.synth.audio.write_hit_clips`). Raises UserError for a missing or malformed
-        directory or one without both labels."""
+        `courtnav.synth.audio.write_hit_clips`), then, when `clips_dir/rallies` holds labelled
+        tracks, fit the rally context on them (`fit_context`; `context_progress` as there).
+        Raises UserError for a missing or malformed directory or one without both labels."""
         from courtnav.synth.audio import read_hit_clips
 
         features = features if features is not None else HitFeatureConfig()
@@ -874,7 +876,7 @@ class HitDetector:
 
         rallies = Path(clips_dir) / RALLIES_DIR
         if (rallies / "labels.csv").is_file():
-            detector.fit_context(rallies, seed=training.seed)
+            detector.fit_context(rallies, seed=training.seed, progress=context_progress)
         return detector
 
     def fit_context(
@@ -884,6 +886,7 @@ class HitDetector:
         folds: int = 4,
         seed: int = 0,
         tolerance: float = 0.04,
+        progress: Callable[[int, int], None] | None = None,
     ) -> dict:
         """Fit the rally context stage on the labelled tracks of `tracks_dir` (the layout of
         `courtnav.synth.rally_tracks`) and use it from now on; returns what was measured.
@@ -893,7 +896,7 @@ class HitDetector:
         and the threshold is the one with the best F1 (hits within `tolerance`) over all of
         them. The weights are then fitted on every track. With one track the threshold is
         `config.threshold`. UserError for an unreadable directory or candidates of one kind
-        only.
+        only. `progress` is called with (tracks done, tracks) as each track is heard.
         """
         from courtnav.synth.rally_tracks import read_rally_tracks
 
@@ -915,6 +918,8 @@ class HitDetector:
             curves.append((x, times, p, attack, peaks, track.hits))
             feats.append(context_features(times, p, attack, peaks, config))
             labels.append(near.any(axis=1).astype(np.int64))
+            if progress is not None:
+                progress(len(curves), len(tracks))
 
         def fit(which: Sequence[int]) -> RallyContext:
             x = np.concatenate([feats[k] for k in which])
