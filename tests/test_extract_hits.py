@@ -441,6 +441,7 @@ def test_context_survives_save_and_load(with_context, tiny, tmp_path):
     np.testing.assert_array_equal(loaded.context.weight, with_context.context.weight)
     x, _, _ = clean_track(27)
     np.testing.assert_array_equal(loaded.detect(x, SR), with_context.detect(x, SR))
+    assert loaded.detect(np.zeros(100, np.float32), SR).shape == (0,)  # too short for a window
     # Without it, detection is the plain peak picking of the same classifier.
     np.testing.assert_array_equal(loaded.detect(x, SR, use_context=False), tiny.detect(x, SR))
     # A model saved without a context loads without one.
