@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import glob
+import warnings
 from pathlib import Path
 
 import cv2
@@ -827,3 +828,18 @@ def test_classic_tracker_on_real_badminton_rallies(real):
     # labelled frames, 16 % repeat the frame before and 63 % have a candidate within 5 px:
     # the detector, not the linking, bounds the recall here.
     assert tp / n_pred >= 0.78 and tp / n_truth >= 0.52
+
+
+def test_a_one_point_tracklet_meets_by_the_other_side_only():
+    from courtnav.extract.ball import _meet, _Tracklet
+
+    frames = [10, 11, 12, 13, 14]
+    flight = _Tracklet(frames, [0] * 5, [np.array([100.0 + 5 * k, 200.0]) for k in range(5)])
+    on_path = _Tracklet([15], [0], [np.array([125.0, 200.0])])
+    off_path = _Tracklet([15], [0], [np.array([125.0, 260.0])])
+    segment = np.zeros(20, int)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no mean of an empty slice
+        assert _meet(flight, on_path, segment, 1.0, TrackConfig())
+        assert not _meet(flight, off_path, segment, 1.0, TrackConfig())
+        assert not _meet(on_path, off_path, segment, 1.0, TrackConfig())

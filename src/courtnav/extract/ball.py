@@ -1060,6 +1060,9 @@ def _meet(a: _Tracklet, b: _Tracklet, segment: NDArray, ref: float, cfg: TrackCo
     )
     fb, pb = np.asarray(b.frames[: cfg.fit_window], np.float64), np.asarray(b.pts[: cfg.fit_window])
     for frames, pts, f, p in ((fa, pa, b.start, pb[0]), (fb, pb, a.end, pa[-1])):
+        if len(pts) < 2:
+            # One point (what the selection left of a tracklet) has no motion to carry over.
+            continue
         speed = float(np.hypot(*np.diff(pts, axis=0).T).mean())
         pred = _quadratic_predict(frames, pts, np.array([float(f)]))[0]
         if math.hypot(*(p - pred)) <= cfg.gate_px * ref + cfg.gate_frac * speed:
