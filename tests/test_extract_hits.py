@@ -605,8 +605,8 @@ def test_hits_in_held_out_matches(synthetic_model):
     )
     # Measured (bench/bench_hits.py on these 12 matches, models of three training seeds with
     # the rally context from 32 tracks): F1 all 0.956-0.959, audible 0.962-0.966; without
-    # the context 0.918-0.927. The goal is 0.95; the bound leaves room for the spread of
-    # training runs.
+    # the context 0.918-0.927; this test's own training run: 0.959 / 0.966 (328 / 1 / 27).
+    # The goal is 0.95; the bound leaves room for the spread of training runs.
     assert f1["all"] >= 0.94
     assert f1["audible"] >= 0.945
     assert np.percentile(offsets, 95) < 0.005
