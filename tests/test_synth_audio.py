@@ -416,7 +416,9 @@ def test_hit_clip_onsets_mark_the_hit(clips):
 
 def test_hit_clips_are_deterministic(tmp_path):
     a = write_hit_clips(tmp_path / "a", 3, 3, seed=1)
-    b = write_hit_clips(tmp_path / "b", 3, 3, seed=1)
+    seen = []
+    b = write_hit_clips(tmp_path / "b", 3, 3, seed=1, progress=lambda *d: seen.append(d))
+    assert seen == [(6, 6)]  # every 50 clips, and at the end
     assert (a / "labels.csv").read_text() == (b / "labels.csv").read_text()
     for name in ("clip_00000.wav", "clip_00005.wav"):
         assert (a / name).read_bytes() == (b / name).read_bytes()

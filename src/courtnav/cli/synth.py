@@ -96,16 +96,23 @@ def hits(
 
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a directory")
-    path = write_hit_clips(out, n_hits, n_non_hits, seed)
-    if tracks:
-        with _progress() as bar:
-            task = bar.add_task(f"rendering {tracks} match tracks", total=tracks)
+    with _progress() as bar:
+        clips_task = bar.add_task(f"writing {n_hits + n_non_hits} clips", total=n_hits + n_non_hits)
+        path = write_hit_clips(
+            out,
+            n_hits,
+            n_non_hits,
+            seed,
+            progress=lambda done, total: bar.update(clips_task, completed=done),
+        )
+        if tracks:
+            tracks_task = bar.add_task(f"rendering {tracks} match tracks", total=tracks)
             write_rally_tracks(
                 out / RALLIES_DIR,
                 tracks,
                 track_seconds,
                 seed,
-                progress=lambda done, total: bar.update(task, completed=done),
+                progress=lambda done, total: bar.update(tracks_task, completed=done),
             )
     summary = {
         "out": str(out),

@@ -49,7 +49,7 @@ import csv
 import io
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -1499,6 +1499,7 @@ def write_hit_clips(
     sample_rate: int = SAMPLE_RATE,
     params: AudioParams | None = None,
     variety: ClipVariety | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Path:
     """Labelled training clips for the audio hit detector; returns `out_dir` as a Path.
 
@@ -1513,6 +1514,8 @@ def write_hit_clips(
     through `variety` (default `ClipVariety()`): the broadcast's AAC codec at a random bit
     rate, softer attacks, random colour and level, sometimes a louder crowd; pass
     `ClipVariety.none()` for clips exactly as the match track's model makes them.
+    `progress`, when given, is called with (clips written, clips) every 50 clips and at the
+    end.
     """
     for name, value in (("n_hits", n_hits), ("n_non_hits", n_non_hits)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
@@ -1552,6 +1555,8 @@ def write_hit_clips(
             )
             rows.append((name, "none", ""))
         _write_wav(out / name, x, sample_rate)
+        if progress is not None and ((index + 1) % 50 == 0 or index + 1 == len(order)):
+            progress(index + 1, len(order))
     from courtnav.data.schema import atomic_write
 
     with atomic_write(out / "labels.csv") as f:
