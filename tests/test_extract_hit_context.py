@@ -148,6 +148,9 @@ def test_round_trip_through_arrays():
     del arrays["bias"]
     with pytest.raises(ValueError, match="bias"):
         RallyContext.from_arrays(CFG, arrays)
+    older = context.arrays() | {"weight": np.zeros(CFG.feature_dim - 2)}
+    with pytest.raises(ValueError, match="fit it again"):
+        RallyContext.from_arrays(CFG, older)
 
 
 @pytest.mark.parametrize(

@@ -270,4 +270,10 @@ class RallyContext:
         bias = np.asarray(arrays["bias"], dtype=np.float64).reshape(-1)
         if bias.shape != (1,):
             raise ValueError(f"bias must hold one number, got {bias.shape}")
+        n = np.asarray(arrays["weight"]).size
+        if n != config.feature_dim:
+            raise ValueError(
+                f"the rally context was fitted on {n} features per candidate and this version "
+                f"computes {config.feature_dim}: fit it again (courtnav hits train)"
+            )
         return cls(config, arrays["mean"], arrays["std"], arrays["weight"], float(bias[0]))
