@@ -1175,8 +1175,7 @@ def pick_hits(
             raise ValueError(f"attack must be {p.shape} like p, got {attack.shape}")
         contrast = attack_contrast(attack, peaks, int(round(config.context_s / step)))
         peaks = peaks[contrast >= config.min_contrast_db]
-    hit_t = refine_onsets(x, sample_rate, times[peaks], config.refine_s, config.refine_highpass_hz)
-    return _suppress(hit_t, p[peaks], config.nms_s)
+    return _refine_kept(x, sample_rate, times[peaks], p[peaks], config, config.nms_s)
 
 
 def pick_hits_in_context(
