@@ -542,6 +542,22 @@ def test_cli_detect(tiny, tmp_path):
     assert isinstance(res.exception, UserError)
 
 
+def test_cli_detect_with_and_without_the_context(with_context, tmp_path):
+    x, _, _ = clean_track(16, duration=5.0)
+    video = write_rally_video(tmp_path / "rally.mp4", x)
+    model = with_context.save(tmp_path / "ctx.safetensors")
+    # A context threshold so high that it keeps nothing tells the two paths apart.
+    args = ["detect", str(video), "--model", str(model), "--json", "--threshold", "0.99"]
+    for flags, use_context in (([], True), (["--no-context"], False)):
+        res = CliRunner().invoke(app, [*args, *flags])
+        assert res.exit_code == 0, res.output
+        want = with_context.detect_file(video, 0.99, use_context=use_context)
+        np.testing.assert_allclose(json.loads(res.stdout)["hits"], want, atol=1e-4)
+    assert len(with_context.detect_file(video, 0.99, use_context=False)) > len(
+        with_context.detect_file(video, 0.99)
+    )
+
+
 # -- synthetic matches and real broadcasts (slow: they train the full detector) --------------
 
 

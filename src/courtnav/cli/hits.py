@@ -112,13 +112,19 @@ def detect(
         help="Hit probability threshold (default: the model's); with a rally context, the "
         "threshold on its probability.",
     ),
+    no_context: bool = typer.Option(
+        False,
+        "--no-context",
+        help="Pick peaks of the window probabilities alone, ignoring the model's rally context.",
+    ),
     as_json: bool = typer.Option(False, "--json", help='Print {"hits": [seconds, ...]}.'),
 ) -> None:
     """Print the times (seconds) of the ball hits heard in VIDEO."""
     from courtnav.extract.hits import HitDetector
 
     detector = HitDetector.load(model)
-    hits = [round(float(t), 4) for t in detector.detect_file(video, threshold)]
+    found = detector.detect_file(video, threshold, use_context=not no_context)
+    hits = [round(float(t), 4) for t in found]
     if as_json:
         typer.echo(json.dumps({"hits": hits}))
         return
