@@ -74,7 +74,8 @@ def hits(
     # over three training seeds against 0.912 (docs/results.md).
     n_hits: int = typer.Option(2400, min=1, help="Number of hit clips."),
     n_non_hits: int = typer.Option(4800, min=1, help="Number of non-hit clips."),
-    # 32 five-minute tracks (about 8 CPU-minutes, 220 MB): on 12 held-out matches the rally
+    # 32 five-minute tracks (16 took 108 MB and about 4 minutes on a loaded 2-core machine,
+    # so some 220 MB and 8 minutes): on 12 held-out matches the rally
     # context fitted on them scored F1 0.956-0.959 over three models, on 16 tracks
     # 0.948-0.957 (docs/results.md).
     tracks: int = typer.Option(

@@ -67,9 +67,10 @@ def write_rally_tracks(
     progress: Callable[[int, int], None] | None = None,
 ) -> Path:
     """Write `n_tracks` synthetic match tracks of `duration_s` and their labels.csv to
-    `out_dir`; returns `out_dir`. Deterministic per seed. Each track is written by rename,
-    and labels.csv last, so a reader never sees labels without their tracks; `progress` is
-    called with (done, total) after each track."""
+    `out_dir`; returns `out_dir`. Deterministic per seed. Each track is written atomically
+    (`data.schema.atomic_write`), and labels.csv last, so a reader never sees labels
+    without their tracks; `progress` is called with (done, total) after each track."""
+    from courtnav.data.schema import atomic_write
     from courtnav.synth.rally import generate_match
 
     if isinstance(n_tracks, bool) or not isinstance(n_tracks, int) or n_tracks < 0:
@@ -95,14 +96,11 @@ def write_rally_tracks(
         heard = np.sort(event_audio_times(events))
         heard = heard[(heard >= 0.0) & (heard < duration_s)]
         name = f"track_{k:03d}.flac"
-        tmp = out / f".{name}.tmp"
-        sf.write(tmp, sound.astype(np.float32), TRACK_RATE, subtype="PCM_16", format="FLAC")
-        os.replace(tmp, out / name)
+        with atomic_write(out / name, "wb") as f:
+            sf.write(f, sound.astype(np.float32), TRACK_RATE, subtype="PCM_16", format="FLAC")
         rows += [(name, f"{t:.6f}") for t in heard] or [(name, "")]
         if progress is not None:
             progress(k + 1, n_tracks)
-    from courtnav.data.schema import atomic_write
-
     with atomic_write(out / "labels.csv") as f:
         writer = csv.writer(f)
         writer.writerow(TRACK_LABELS_HEADER)
