@@ -97,6 +97,60 @@ def test_bad_config():
         ExtractConfig(oracle=("racket",))
     with pytest.raises(ValueError, match="hits-model"):
         ExtractConfig(oracle=("court",))
+    with pytest.raises(ValueError, match="one source"):
+        ExtractConfig(hits_model="h.safetensors", events_model="e.safetensors")
+    with pytest.raises(ValueError, match="one source"):
+        ExtractConfig(oracle=("hits",), events_model="e.safetensors")
+
+
+@pytest.fixture(scope="module")
+def events_model(tmp_path_factory):
+    from courtnav.extract.ball_events import fit_ball_events
+    from courtnav.synth.event_tracks import simulate_event_track
+
+    tracks = [simulate_event_track(150.0, 25.0, 600 + k) for k in range(3)]
+    model, _ = fit_ball_events(tracks, validation_every=0)
+    return model.save(tmp_path_factory.mktemp("events") / "events.safetensors")
+
+
+def _mute_copy(video, out):
+    """``video`` with its sound track left out (its video packets copied as they are)."""
+    import av
+
+    with av.open(str(video)) as src, av.open(str(out), "w") as dst:
+        stream = dst.add_stream_from_template(src.streams.video[0])
+        for packet in src.demux(src.streams.video[0]):
+            if packet.dts is not None:
+                packet.stream = stream
+                dst.mux(packet)
+    return out
+
+
+def test_hits_from_the_ball_track_need_no_sound(match, events_model, tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from courtnav.extract import hits
+    from courtnav.extract.ball_events import BallEventModel
+    from courtnav.extract.pipeline import ball_track_hits
+
+    mute = _mute_copy(match / "match.mp4", tmp_path / "mute.mp4")
+    shutil.copy(match / "truth.parquet", tmp_path / "truth.parquet")
+    # Any hit detector: the missing sound stops it before it listens.
+    detector = SimpleNamespace(features=SimpleNamespace(sample_rate=22050))
+    monkeypatch.setattr(hits.HitDetector, "load", classmethod(lambda cls, path: detector))
+    with pytest.raises(UserError, match="no audio track.*--events-model"):
+        extract_video(mute, "m", ExtractConfig(hits_model="any"), np.eye(3))
+    config = ExtractConfig(oracle=("court", "ball", "player"), events_model=str(events_model))
+    run = extract_video(mute, "m", config, default_canonical_camera().H)
+    assert run.summary["hits_from"] == "ball track"
+    expected = ball_track_hits(run.tracks, BallEventModel.load(events_model), 640, 360)
+    assert len(expected) > 0 and np.array_equal(run.hit_times, expected)
+    assert run.tracks["hit"].sum() == len(expected)
+    # The truth has the hits: most found ones are real (the small model's measured share 0.8).
+    events = pd.read_parquet(match / "events.parquet")
+    true = events.loc[events["kind"] == "hit", "t"].to_numpy()
+    near = np.abs(expected[:, None] - true[None, :]).min(axis=1) <= 0.08
+    assert near.mean() >= 0.6
 
 
 def test_cli_extract_resumes_and_reports_bad_files(match, tmp_path):

@@ -1,10 +1,12 @@
-"""`courtnav ball ...`: train the TrackNet ball network on synthetic matches, track a video."""
+"""`courtnav ball ...`: train the TrackNet ball network on synthetic matches, track a video,
+and find hits and bounces in a ball track."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -12,7 +14,8 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from courtnav.errors import UserError
 
 app = typer.Typer(
-    help="Ball tracking: train the TrackNet network on synthetic matches, track a video.",
+    help="Ball tracking: train the TrackNet network on synthetic matches, track a video; "
+    "find hits and bounces in a ball track.",
     no_args_is_help=True,
 )
 
@@ -130,3 +133,115 @@ def track(
     else:
         seen = int(tracks["ball_visible"].sum())
         typer.echo(f"wrote {out}: ball in {seen} of {len(tracks)} frames")
+
+
+@app.command("events-train")
+def events_train(
+    out: Path = typer.Option(..., "--out", help="Model file to write (.safetensors)."),
+    tracks: int = typer.Option(
+        48, min=2, help="Simulated match tracks to learn from (every 8th is held out)."
+    ),
+    minutes: float = typer.Option(10.0, min=0.5, max=120.0, help="Length of each track."),
+    seed: int = typer.Option(0, min=0, help="Seed: the same seed and sizes give the same model."),
+    as_json: bool = typer.Option(False, "--json", help="Print a JSON summary instead of text."),
+) -> None:
+    """Train the ball-track event finder (hits and bounces from where the ball's path breaks)
+    on simulated broadcast ball tracks, and save it to OUT.
+
+    The tracks are the match simulator's ball through the director's main camera, spoilt as
+    ball trackers spoil them; their frame rates cycle through 25, 30, 50 and 60 fps. No
+    video is rendered (some 7 s per 10-minute track).
+    """
+    from courtnav.extract.ball_events import fit_ball_events
+    from courtnav.synth.event_tracks import simulate_event_track
+
+    if out.exists() and out.is_dir():
+        raise UserError(f"{out}: is a directory; give a model file path")
+    console = Console(stderr=True)
+    rng_seeds = [seed * 100_003 + 1000 + k for k in range(tracks)]
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=as_json,
+    ) as bar:
+        task = bar.add_task("simulating tracks", total=tracks)
+        simulated = []
+        for k, track_seed in enumerate(rng_seeds):
+            fps = (25.0, 30.0, 50.0, 60.0)[k % 4]
+            simulated.append(simulate_event_track(60.0 * minutes, fps, track_seed))
+            bar.update(task, completed=k + 1)
+        fit_task = bar.add_task("finding candidates", total=tracks)
+        model, info = fit_ball_events(
+            simulated,
+            seed=seed,
+            progress=lambda done, total: bar.update(fit_task, completed=done),
+        )
+    model.save(out)
+    summary = {"model": str(out), **info}
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    line = f"saved {out}: {info['tracks']} tracks, {info['candidates']} candidates"
+    val = info.get("validation")
+    if val:
+        line += (
+            f"; held-out hits P {val['hit']['precision']:.3f} R {val['hit']['recall']:.3f} "
+            f"F1 {val['hit']['f1']:.3f}, bounces F1 {val['bounce']['f1']:.3f} "
+            f"({val['tracks']} tracks)"
+        )
+    typer.echo(line)
+
+
+@app.command("events")
+def events(
+    track_csv: Path = typer.Argument(
+        ..., help="Ball track CSV with columns t, ball_u, ball_v, ball_visible (`ball track`)."
+    ),
+    model: Path = typer.Option(..., "--model", help="Model from `courtnav ball events-train`."),
+    height: int = typer.Option(
+        ..., "--height", min=16, help="Height in pixels of the video the track came from."
+    ),
+    width: int | None = typer.Option(
+        None, "--width", min=16, help="Its width (default: 16/9 of the height)."
+    ),
+    out: Path | None = typer.Option(None, "--out", help="Also write the events to this CSV."),
+    as_json: bool = typer.Option(
+        False, "--json", help='Print {"hits": [s, ...], "bounces": [s, ...]}.'
+    ),
+) -> None:
+    """Find hits and bounces in a ball track: where the ball's image path breaks."""
+    import pandas as pd
+
+    from courtnav.data.schema import atomic_write
+    from courtnav.extract.ball_events import BallEventModel
+
+    finder = BallEventModel.load(model)
+    try:
+        table = pd.read_csv(track_csv)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{track_csv}: cannot read the ball track ({exc})") from exc
+    missing = [c for c in ("t", "ball_u", "ball_v", "ball_visible") if c not in table]
+    if missing:
+        raise UserError(f"{track_csv}: missing column(s) {missing}")
+    t = pd.to_numeric(table["t"], errors="coerce").to_numpy(dtype=float)
+    if len(t) == 0 or not np.isfinite(t).all() or (np.diff(t) <= 0).any():
+        raise UserError(f"{track_csv}: column t must hold increasing times (s)")
+    visible = table["ball_visible"].astype(str).str.lower().isin(["true", "1"]).to_numpy()
+    uv = np.array(table[["ball_u", "ball_v"]].apply(pd.to_numeric, errors="coerce"), dtype=float)
+    uv[~visible] = np.nan
+    found = finder.find_events(t, uv, float(height), float(width or height * 16 / 9))
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(out) as handle:
+            found.to_csv(handle, index=False)
+    hits = found.loc[found["kind"] == "hit", "t"].round(3).tolist()
+    bounces = found.loc[found["kind"] == "bounce", "t"].round(3).tolist()
+    if as_json:
+        typer.echo(json.dumps({"hits": hits, "bounces": bounces}))
+    else:
+        typer.echo(f"{len(hits)} hits, {len(bounces)} bounces in {track_csv}")
+        if hits:
+            typer.echo("hits (s): " + " ".join(f"{h:.3f}" for h in hits))

@@ -39,6 +39,12 @@ def extract(
     hits_model: Path | None = typer.Option(
         None, "--hits-model", help="Hit detector from `courtnav hits train` (safetensors)."
     ),
+    events_model: Path | None = typer.Option(
+        None,
+        "--events-model",
+        help="Find the hits in the ball track instead of the sound, with this model from "
+        "`courtnav ball events-train` (safetensors): for videos without usable sound.",
+    ),
     ball_model: Path | None = typer.Option(
         None,
         "--ball-model",
@@ -79,11 +85,16 @@ def extract(
             oracle=parse_oracle(oracle),
             hits_model=str(hits_model) if hits_model else None,
             ball_model=str(ball_model) if ball_model else None,
+            events_model=str(events_model) if events_model else None,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from exc
     if hits_model is not None and not hits_model.is_file():
         raise UserError(f"{hits_model}: no such model file")
+    if events_model is not None:
+        from courtnav.extract.ball_events import BallEventModel
+
+        BallEventModel.load(events_model)  # a bad model fails here, not once per video
     if ball_model is not None:
         from courtnav.extract.tracknet import load_ball_model
 

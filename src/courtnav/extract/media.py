@@ -27,6 +27,10 @@ _TRUNCATION_FRAMES = 2
 _TRUNCATION_FRACTION = 0.02
 
 
+class NoAudioError(UserError):
+    """The file has no sound track (so its hits cannot be heard)."""
+
+
 @dataclass(frozen=True)
 class VideoInfo:
     """What `probe` finds: frame size, rate, length (n_frames is the header's count, or
@@ -223,7 +227,7 @@ def read_audio(
     p = _check_path(path)
     with _open(p) as container:
         if not container.streams.audio:
-            raise UserError(f"{p}: has no audio track")
+            raise NoAudioError(f"{p}: has no audio track")
         stream = container.streams.audio[0]
         native = int(stream.codec_context.sample_rate)
         origin = _origin(container)

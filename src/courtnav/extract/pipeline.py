@@ -4,7 +4,9 @@ The six stages of the paper run over one streaming decode of the video:
 
 1. matchplay filter: every frame's small feature vector is kept while streaming and clustered
    once the video has been read;
-2. audio hit detector: over the whole sound track;
+2. audio hit detector: over the whole sound track (or, with `ExtractConfig.events_model`, hits
+   found in the ball track once it is complete: `extract.ball_events`, for videos without
+   usable sound);
 3. court (H per frame), 4. ball and 5. near player: frame stages that see every decoded
    frame in order;
 6. episodes: cut from the tracks and the hit times.
@@ -32,7 +34,7 @@ import pandas as pd
 from courtnav.errors import UserError
 from courtnav.extract.episodes import TRACK_COLUMNS, EpisodeConfig, cut_episodes
 from courtnav.extract.matchplay import MatchplayConfig, fit_predict, preprocess
-from courtnav.extract.media import VideoInfo, iter_frames, probe, read_audio
+from courtnav.extract.media import NoAudioError, VideoInfo, iter_frames, probe, read_audio
 from courtnav.geometry import undistort
 
 ORACLE_STAGES = ("court", "ball", "player", "hits")
@@ -58,6 +60,7 @@ class ExtractConfig:
     oracle: tuple[str, ...] = ()
     hits_model: str | None = None
     ball_model: str | None = None
+    events_model: str | None = None
     matchplay: MatchplayConfig = field(default_factory=MatchplayConfig)
     episodes: EpisodeConfig = field(default_factory=EpisodeConfig)
 
@@ -66,10 +69,22 @@ class ExtractConfig:
         if unknown:
             raise ValueError(f"unknown oracle stage(s) {unknown}; choose from {ORACLE_STAGES}")
         object.__setattr__(self, "oracle", tuple(s for s in ORACLE_STAGES if s in self.oracle))
-        if "hits" not in self.oracle and self.hits_model is None:
+        sources = (
+            ("hits" in self.oracle)
+            + (self.hits_model is not None)
+            + (self.events_model is not None)
+        )
+        if sources == 0:
             raise ValueError(
                 "the hit detector needs a model (--hits-model MODEL, trained with "
-                "`courtnav hits train`), or take hits from the truth (--oracle hits)"
+                "`courtnav hits train`), or hits found in the ball track (--events-model "
+                "MODEL, from `courtnav ball events-train`), or hits from the truth "
+                "(--oracle hits)"
+            )
+        if sources > 1:
+            raise ValueError(
+                "hits come from one source: give one of --hits-model, --events-model and "
+                "--oracle hits"
             )
 
     def to_dict(self) -> dict[str, Any]:
@@ -77,6 +92,7 @@ class ExtractConfig:
             "oracle": list(self.oracle),
             "hits_model": self.hits_model,
             "ball_model": self.ball_model,
+            "events_model": self.events_model,
             "matchplay": asdict(self.matchplay),
             "episodes": self.episodes.to_dict(),
         }
@@ -185,6 +201,15 @@ def _oracle_hits(match_dir: Path) -> np.ndarray:
     return np.sort(events.loc[events["kind"] == "hit", "t"].to_numpy(dtype=np.float64))
 
 
+def ball_track_hits(tracks: pd.DataFrame, model, width: int, height: int) -> np.ndarray:
+    """Hit times (s) found in the ball track of one video's ``tracks`` by a
+    `BallEventModel`, from matchplay frames only (a replay's ball is another view)."""
+    ok = tracks["ball_visible"].to_numpy(dtype=bool) & tracks["matchplay"].to_numpy(dtype=bool)
+    uv = np.where(ok[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=np.float64), np.nan)
+    found = model.find_events(tracks["t"].to_numpy(dtype=np.float64), uv, height, width)
+    return np.sort(found.loc[found["kind"] == "hit", "t"].to_numpy(dtype=np.float64))
+
+
 def undistorted_tracks(tracks: pd.DataFrame, width: int, height: int) -> pd.DataFrame:
     """Tracks with ball and player pixels moved to the pinhole image of each frame's H."""
     out = tracks.copy()
@@ -246,13 +271,25 @@ def extract_video(
 
     # Hits first: a video without sound fails before the long decode.
     start = time.perf_counter()
+    events_model = None
     if "hits" in config.oracle:
         hit_times = _oracle_hits(match_dir)
+    elif config.events_model is not None:
+        from courtnav.extract.ball_events import BallEventModel
+
+        events_model = BallEventModel.load(config.events_model)
+        hit_times = np.zeros(0)  # found in the ball track below
     else:
         from courtnav.extract.hits import HitDetector
 
         detector = HitDetector.load(config.hits_model)
-        samples, rate = read_audio(path, sample_rate=detector.features.sample_rate)
+        try:
+            samples, rate = read_audio(path, sample_rate=detector.features.sample_rate)
+        except NoAudioError as exc:
+            raise UserError(
+                f"{exc}; find its hits in the ball track instead with --events-model MODEL "
+                f"(from `courtnav ball events-train`)"
+            ) from exc
         hit_times = detector.detect(samples, rate)
     timer.add("hits", start)
 
@@ -284,6 +321,10 @@ def extract_video(
         tracks = stage.finish(tracks)
         timer.add(stage.name, start)
 
+    if events_model is not None:
+        start = time.perf_counter()
+        hit_times = ball_track_hits(tracks, events_model, info.width, info.height)
+        timer.add("hits", start)
     frame_of_hit = np.searchsorted(tracks["t"].to_numpy(), hit_times - 0.5 / info.fps)
     frame_of_hit = frame_of_hit[frame_of_hit < len(tracks)]
     tracks.loc[frame_of_hit, "hit"] = True
@@ -308,6 +349,11 @@ def extract_video(
         "frames_matchplay": kept,
         "frames_removed": decode_frames - kept,
         "hits": len(hit_times),
+        "hits_from": "truth"
+        if "hits" in config.oracle
+        else "ball track"
+        if events_model is not None
+        else "sound",
         "episodes": len(episodes),
         "episodes_flagged": int((episodes["flags"] != "").sum()) if len(episodes) else 0,
         "no_court": int(tracks.loc[tracks["matchplay"], "H"].isna().sum()),
