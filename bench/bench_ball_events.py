@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -66,10 +67,14 @@ def real(model: BallEventModel, root: Path, fps: float, tol: float) -> dict:
     if not files:
         raise SystemExit(f"{root}: no tennis/rg2025_points/*.json")
     total: dict = {}
+    n_frames, seconds = 0, 0.0
     for path in files:
         frames, uv, actions = read_action_track(path)
         t = (frames - frames[0]) / fps
+        start = time.perf_counter()
         found = model.find_events(t, uv, 1080.0, 1920.0)
+        seconds += time.perf_counter() - start
+        n_frames += len(t)
         half = "even" if int(path.stem.rsplit("_", 1)[-1]) % 2 == 0 else "odd"
         labelled = np.nonzero(actions != "air")[0]
         for kind in KINDS:
@@ -80,23 +85,29 @@ def real(model: BallEventModel, root: Path, fps: float, tol: float) -> dict:
             if len(labelled):
                 lo, hi = t[labelled[0]] - 0.5, t[labelled[-1]] + 0.5
                 _add(total, f"{kind} rally", pred[(pred >= lo) & (pred <= hi)], true, tol)
-    return {"points": len(files), "fps": fps, **_summary(total)}
+    speed = {"frames": n_frames, "ms_per_1000_frames": round(1e6 * seconds / n_frames, 1)}
+    return {"points": len(files), "fps": fps, **speed, **_summary(total)}
 
 
 def synthetic(model: BallEventModel, n: int, minutes: float, tol: float) -> dict:
     from courtnav.synth.event_tracks import simulate_event_track
 
     total: dict = {}
+    n_frames, seconds = 0, 0.0
     for k in range(n):
         fps = (25.0, 30.0, 50.0, 60.0)[k % 4]
         track = simulate_event_track(60.0 * minutes, fps, 9000 + k)
+        start = time.perf_counter()
         found = model.find_events(track.t, track.uv, track.height, track.width)
+        seconds += time.perf_counter() - start
+        n_frames += len(track.t)
         for kind in KINDS:
             true = track.events.loc[track.events["kind"] == kind, "t"].to_numpy()
             pred = found.loc[found["kind"] == kind, "t"].to_numpy()
             _add(total, kind, pred, true, tol)
             _add(total, f"{kind} {fps:g}fps", pred, true, tol)
-    return {"tracks": n, "minutes": minutes, **_summary(total)}
+    speed = {"frames": n_frames, "ms_per_1000_frames": round(1e6 * seconds / n_frames, 1)}
+    return {"tracks": n, "minutes": minutes, **speed, **_summary(total)}
 
 
 def main() -> None:

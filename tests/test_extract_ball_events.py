@@ -28,6 +28,7 @@ from courtnav.extract.ball_events import (
 from courtnav.synth.event_tracks import TrackerNoise, simulate_event_track, spoil
 
 CFG = BallEventConfig()
+JOINS = BallEventConfig(onsets=False)  # candidates where pieces meet, no one-sided ones
 
 
 def _kinked(fps: float = 50.0, scale: float = 1.0, kick: float = 900.0) -> tuple:
@@ -62,7 +63,7 @@ def test_a_kink_splits_the_path_and_is_a_candidate():
     pieces = track_pieces(t, uv, 1080.0, CFG)
     assert len(pieces) == 2
     assert abs(t[pieces[0][-1]] - 1.0) <= 0.04 and abs(t[pieces[1][0]] - 1.0) <= 0.04
-    times, where, feats = candidate_events(t, uv, 1080.0, 1920.0, CFG)
+    times, where, feats = candidate_events(t, uv, 1080.0, 1920.0, JOINS)
     assert times.shape == (1,) and feats.shape == (1, len(FEATURES))
     assert abs(times[0] - 1.0) <= 0.02
     assert np.allclose(where[0], [700.0, 650.0], atol=15.0)
@@ -76,16 +77,30 @@ def test_a_smooth_path_with_an_outlier_and_a_short_gap_stays_one_piece():
     uv[30] += (60.0, -40.0)  # one wild report
     uv[50:54] = np.nan  # four frames lost
     assert len(track_pieces(t, uv, 1080.0, CFG)) == 1
-    assert len(candidate_events(t, uv, 1080.0, 1920.0, CFG)[0]) == 0
+    assert len(candidate_events(t, uv, 1080.0, 1920.0, JOINS)[0]) == 0
+
+
+def test_a_piece_with_nothing_before_it_starts_a_one_sided_candidate():
+    t, uv = _kinked()
+    uv[40:60] = np.nan  # the ball hidden for 0.4 s around the kink: nothing to join
+    uv[:40] = np.nan
+    times, _, feats = candidate_events(t, uv, 1080.0, 1920.0, CFG)
+    assert len(times) == 1 and feats[0, FEATURES.index("one_sided")] == 1.0
+    assert times[0] == pytest.approx(t[60] - 0.02)
+    assert feats[0, FEATURES.index("v_before_v")] == 0.0
+    assert feats[0, FEATURES.index("v_after_v")] == pytest.approx(
+        (450 - 900 + 300 * 0.2) / 1080, abs=0.02
+    )
+    assert len(candidate_events(t, uv, 1080.0, 1920.0, JOINS)[0]) == 0
 
 
 def test_features_do_not_depend_on_resolution_or_frame_rate():
     t, uv = _kinked()
-    _, _, f = candidate_events(t, uv, 1080.0, 1920.0, CFG)
-    _, _, f_small = candidate_events(t, uv * (720 / 1080), 720.0, 1280.0, CFG)
+    _, _, f = candidate_events(t, uv, 1080.0, 1920.0, JOINS)
+    _, _, f_small = candidate_events(t, uv * (720 / 1080), 720.0, 1280.0, JOINS)
     assert np.allclose(f, f_small, atol=1e-6)
     t25, uv25 = _kinked(fps=25.0)
-    _, _, f25 = candidate_events(t25, uv25, 1080.0, 1920.0, CFG)
+    _, _, f25 = candidate_events(t25, uv25, 1080.0, 1920.0, JOINS)
     for name in ("v_before_v", "v_after_v", "kick_v", "dv"):
         k = FEATURES.index(name)
         assert f25[0, k] == pytest.approx(f[0, k], rel=0.1, abs=0.05)

@@ -11,10 +11,13 @@ blurred centroid wanders along its streak. A point that breaks a piece while the
 still fits it is an outlier and is skipped; a gap of more than ``piece_gap_s`` ends a piece.
 
 Candidates. Two consecutive pieces no more than ``join_gap_s`` apart meet at a candidate
-event, timed where their two fits come closest. It is described (`FEATURES`) by how the ball
-moved over the ``window_s`` before and after (velocity, acceleration and travel, in image
-heights per second, so neither resolution nor frame rate matters), where in the frame it
-happened, and how well each side fits.
+event, timed where their two fits come closest. With ``onsets``, a piece with nothing to join
+before it starts a one-sided candidate a frame before its first point (a serve whose toss
+was not tracked, a hit while the ball was hidden), its missing side's features zero. Each
+candidate is described (`FEATURES`) by how the ball moved over the ``window_s`` before and
+after (velocity, acceleration and travel, in image heights per second, so neither
+resolution nor frame rate matters), where in the frame it happened, how well each side fits,
+and the candidates before and after it.
 
 Classifier. A small MLP (scikit-learn) gives each candidate P(hit), P(bounce) and P(neither)
 (a kink from tracking noise). It is trained on simulated broadcast tracks
@@ -24,8 +27,9 @@ normalisation are saved as safetensors. Hits are the candidates whose P(hit) is 
 ``min_hit_p``; a hit within ``min_hit_gap_s`` of a likelier one is dropped. Bounces are the
 other candidates whose most likely class is a bounce.
 
-What it cannot find: a hit with no piece on one side of it (a serve whose toss was not
-tracked, the last shot of a point when the ball is lost after it).
+What it cannot find: a hit with no piece after it (the last shot of a point when the ball
+is lost after it), or hidden in a gap longer than ``join_gap_s`` with the ball's path after
+it too short to tell.
 """
 
 from __future__ import annotations
@@ -74,6 +78,7 @@ FEATURES = (
     "miss",
     "kick_u",
     "kick_v",
+    "one_sided",
     # The neighbouring candidates (a rally alternates hits and bounces).
     "prev_dt",
     "prev_dv",
@@ -105,10 +110,15 @@ class BallEventConfig:
     match_s: float = 0.08
     min_hit_p: float = 0.35
     min_hit_gap_s: float = 0.3
+    onsets: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "onsets":
+                if not isinstance(value, bool):
+                    raise ValueError(f"BallEventConfig.onsets must be a bool, got {value!r}")
+                continue
             if f.name == "min_points":
                 if isinstance(value, bool) or not isinstance(value, int) or value < 3:
                     raise ValueError(
@@ -258,15 +268,60 @@ def candidate_events(
                 rmsb,
                 float(d[j]),
                 *(dv / max(float(np.hypot(*dv)), 1e-9)),
+                0.0,
             ]
         )
         times.append(te)
         where.append(0.5 * (pa[j] + pb[j]) * height)
+    if config.onsets:
+        for k, b in enumerate(pieces):
+            gap = t[b[0]] - t[pieces[k - 1][-1]] if k else np.inf
+            if gap > config.join_gap_s:
+                te, at, row = _onset(t, uv, b, min(gap, _CONTEXT_CAP_S), height, width, config)
+                times.append(te)
+                where.append(at)
+                feats.append(row)
     if not times:
         return np.zeros(0), np.zeros((0, 2)), np.zeros((0, len(FEATURES)))
-    times_a = np.asarray(times)
-    base = np.asarray(feats, dtype=np.float64)
-    return times_a, np.asarray(where), np.column_stack([base, _context(times_a, base)])
+    order = np.argsort(times, kind="stable")
+    times_a = np.asarray(times)[order]
+    base = np.asarray(feats, dtype=np.float64)[order]
+    where_a = np.asarray(where)[order]
+    return times_a, where_a, np.column_stack([base, _context(times_a, base)])
+
+
+def _onset(t, uv, piece, gap: float, height: float, width: float, config: BallEventConfig):
+    """A one-sided candidate where ``piece`` starts with nothing before it to join (a serve
+    whose toss was not tracked, a hit after the ball was hidden): its time (a frame before
+    the first point), pixel (2,) and base features, the missing side's all zero."""
+    cb, vb, ab, trb, spb, rmsb = _side(t, uv, piece, False, config.window_s, height)
+    step = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    sb = float(np.hypot(*vb))
+    row = [
+        gap,
+        0.0,
+        0.0,
+        *vb,
+        0.0,
+        0.0,
+        *ab,
+        0.0,
+        0.0,
+        *trb,
+        sb,
+        0.0,
+        0.0,
+        float(cb[2, 0] - 0.5 * width / height),
+        float(cb[2, 1]),
+        0.0,
+        spb,
+        0.0,
+        rmsb,
+        0.0,
+        *(vb / max(sb, 1e-9)),
+        1.0,
+    ]
+    return float(t[piece[0]] - step), cb[2] * height, row
 
 
 def _context(times: FloatArray, base: FloatArray) -> FloatArray:
