@@ -4,8 +4,10 @@ Times, per frame, over consecutive matchplay frames of a synthetic match (``--ma
 ``courtnav synth match``, or a short sequence rendered here and H.264 round-tripped like a
 broadcast) or of a real video (``--video``):
 
-- **classic**: ``ClassicDetector.detect`` (the default tracker's per-frame work) plus its share
-  of the whole-video trajectory stage (``link_tracks`` time / frames);
+- **classic**: ``BallTracker.update`` (the default tracker's per-frame work: the detector and
+  the re-detection near online tracks) plus its share of the whole-video trajectory stage
+  (``link_tracks`` time / frames); **classic, no re-detection** the same with
+  ``RedetectConfig(enabled=False)``, timed in the same runs (the ratio is printed);
 - **single**: ``detect_single``, the appearance-only detector for single images;
 - **tracknet-small**: ``NetworkDetector`` with our default reduced-width TrackNet (random
   weights: the cost does not depend on them);
@@ -34,7 +36,12 @@ import numpy as np
 import torch
 
 from _common import cpu_name, h264_round_trip
-from courtnav.extract.ball import ClassicDetector, detect_single, link_tracks
+from courtnav.extract.ball import (
+    BallConfig,
+    BallTracker,
+    RedetectConfig,
+    detect_single,
+)
 from courtnav.extract.media import iter_frames
 from courtnav.extract.tracknet import NetworkDetector, TrackNetConfig, TrackNetModel
 
@@ -87,20 +94,15 @@ def _per_frame_ms(fn, frames: list[np.ndarray]) -> float:
     return (_CLOCK() - t0) * 1e3 / len(frames)
 
 
-def bench_classic(frames: list[np.ndarray]) -> tuple[float, float]:
-    """(detector ms/frame, trajectory stage ms/frame)."""
-    det = ClassicDetector()
-    results = []
+def bench_classic(frames: list[np.ndarray], redetect: bool = True) -> tuple[float, float]:
+    """(per-frame stage ms/frame, trajectory stage ms/frame)."""
+    tracker = BallTracker(BallConfig(redetect=RedetectConfig(enabled=redetect)))
     t0 = _CLOCK()
-    for f in frames:
-        results.append(det.detect(f))
+    for k, f in enumerate(frames):
+        tracker.update(k, k / 25.0, f, {})
     detect_ms = (_CLOCK() - t0) * 1e3 / len(frames)
-    distinct = [r for r in results if r.status != "duplicate"]
-    cands = [r.cands for r in distinct]
-    breaks = np.array([r.status == "cut" for r in distinct])
-    camera = np.array([r.camera for r in distinct]).reshape(-1, 2)
     t0 = _CLOCK()
-    link_tracks(cands, breaks, frames[0].shape[1], camera=camera)
+    tracker.track_arrays()
     return detect_ms, (_CLOCK() - t0) * 1e3 / len(frames)
 
 
@@ -134,8 +136,9 @@ def main() -> None:
     h, w = frames[0].shape[:2]
     rows: dict[str, list[float]] = {
         "classic": [],
-        "classic detector": [],
+        "classic per frame": [],
         "classic trajectory": [],
+        "classic, no re-detection": [],
         "single": [],
     }
     nets = {"tracknet-small": TrackNetModel(TrackNetConfig())}
@@ -147,9 +150,11 @@ def main() -> None:
         rows[name] = []
     for _ in range(args.runs):
         detect_ms, link_ms = bench_classic(frames)
-        rows["classic detector"].append(detect_ms)
+        rows["classic per frame"].append(detect_ms)
         rows["classic trajectory"].append(link_ms)
         rows["classic"].append(detect_ms + link_ms)
+        plain_ms, plain_link_ms = bench_classic(frames, redetect=False)
+        rows["classic, no re-detection"].append(plain_ms + plain_link_ms)
         rows["single"].append(_per_frame_ms(detect_single, frames[: min(30, len(frames))]))
         for name, model in nets.items():
             det = NetworkDetector(model, threads=args.threads)
@@ -162,7 +167,9 @@ def main() -> None:
     print(f"CPU: {cpu_name()}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for name, values in rows.items():
         ms = statistics.median(values)
-        print(f"  {name:20s}: {ms:8.2f} ms/frame  {1000 / ms:8.1f} fps")
+        print(f"  {name:24s}: {ms:8.2f} ms/frame  {1000 / ms:8.1f} fps")
+    ratio = statistics.median(rows["classic"]) / statistics.median(rows["classic, no re-detection"])
+    print(f"  re-detection costs x{ratio:.2f} of the classic tracker without it")
 
 
 if __name__ == "__main__":

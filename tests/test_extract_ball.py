@@ -23,6 +23,7 @@ from courtnav.extract.ball import (
     ClassicDetector,
     DetectorConfig,
     FrameCandidates,
+    RedetectConfig,
     TrackConfig,
     colour_score,
     detect_single,
@@ -843,3 +844,99 @@ def test_a_one_point_tracklet_meets_by_the_other_side_only():
         assert _meet(flight, on_path, segment, 1.0, TrackConfig())
         assert not _meet(flight, off_path, segment, 1.0, TrackConfig())
         assert not _meet(on_path, off_path, segment, 1.0, TrackConfig())
+
+
+# --- re-detection near the predicted path ---------------------------------------------------
+
+
+@functools.lru_cache(maxsize=4)
+def crossing_video(
+    colour: tuple[int, int, int], n: int = 45, seed: int = 1
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """A small disc (the ball, radius 3 px) flying across a 640x360 court and in front of a
+    larger, textured, slowly moving blob (a player) in frames ~18-31. Frames are cached."""
+    rng = np.random.default_rng(seed)
+    canvas = _canvas(360, 640, rng)
+    blocks = rng.integers(30, 130, (25, 20)).astype(np.uint8)
+    body = np.dstack([cv2.resize(blocks, (80, 100), interpolation=cv2.INTER_NEAREST)] * 3)
+    frames, truth = [], []
+    for f in range(n):
+        img = canvas.copy()
+        x0 = 260 + 2 * f
+        img[150:250, x0 : x0 + 80] = body
+        uv = np.array([150.0 + 8 * f, 230.0 - 3.0 * f + 0.08 * f**2])
+        centre = (int(round(uv[0] * 16)), int(round(uv[1] * 16)))
+        cv2.circle(img, centre, 3 * 16, colour, -1, cv2.LINE_AA, shift=4)
+        noise = rng.normal(0, 1.5, img.shape)
+        frames.append((img + noise).clip(0, 255).astype(np.uint8))
+        truth.append(uv)
+    return frames, np.asarray(truth)
+
+
+def test_redetect_splits_the_ball_from_the_blob_it_is_merged_into():
+    frames, truth = crossing_video((230, 230, 230))
+    det = ClassicDetector()
+    merged = found = 0
+    for f, bgr in enumerate(frames):
+        cands = det.detect(bgr).cands
+        d = np.hypot(cands[:, 0] - truth[f, 0], cands[:, 1] - truth[f, 1])
+        if f < 18 or (len(d) and d.min() <= 4):
+            continue
+        # The ball is part of the player's blob of change: no candidate of its own.
+        merged += 1
+        row = det.redetect(0, truth[f] + (2.0, -1.5), 6.0, 6.0)
+        assert row is not None and row.shape == (len(CAND_COLUMNS),)
+        found += np.hypot(*(row[:2] - truth[f])) <= 1.5
+    assert merged >= 3 and found == merged
+    # Earlier frames are searched from the buffer; plain court and unkept frames give nothing.
+    assert det.redetect(3, truth[41] + (1.0, 1.0), 6.0, 6.0) is not None
+    assert det.redetect(0, np.array([40.0, 40.0]), 6.0, 6.0) is None
+    assert det.redetect(500, truth[10], 6.0, 6.0) is None
+    off = ClassicDetector(DetectorConfig(redetect_frames=0))
+    for bgr in frames[:10]:
+        off.detect(bgr)
+    assert off.redetect(0, truth[9], 6.0, 6.0) is None
+
+
+def test_tracker_with_redetection_keeps_the_ball_in_front_of_a_player():
+    frames, truth = crossing_video(BALL_BGR)
+    errs = {}
+    for on in (False, True):
+        tracker = BallTracker(BallConfig(redetect=RedetectConfig(enabled=on)))
+        out = run_tracker(frames, tracker)
+        uv = out[["ball_u", "ball_v"]].to_numpy()
+        errs[on] = np.hypot(*(uv - truth).T)[18:32]
+        assert (tracker.stats["redetected"] > 0) == on
+    # Beside the player the ball's blob is too cluttered for the trajectory stage alone.
+    assert np.mean(errs[False] <= 2.0) < 0.5
+    assert np.mean(errs[True] <= 2.0) >= 0.9
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"min_ratio": 0.5}, "min_ratio"),
+        ({"score": 0.0}, "score"),
+        ({"max_run": 0}, "max_run"),
+        ({"max_tracks": 0}, "max_tracks"),
+        ({"max_misses": -1}, "max_misses"),
+        ({"enabled": 1}, "enabled"),
+        ({"seed_score": float("nan")}, "seed_score"),
+        ({"contrast_frac": 1.5}, "contrast_frac"),
+        ({"min_points": 2}, "min_points"),
+        ({"max_new": 0}, "max_new"),
+        ({"min_track_score": -1.0}, "min_track_score"),
+    ],
+)
+def test_redetect_config_validates(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RedetectConfig(**kwargs)
+
+
+def test_redetected_candidates_stay_below_the_seed_score():
+    with pytest.raises(ValueError, match="gap_mean_score"):
+        BallConfig(redetect=RedetectConfig(score=0.9))
+    with pytest.raises(ValueError, match="gap_mean_score"):
+        BallConfig(track=TrackConfig(gap_mean_score=0.3))
+    with pytest.raises(ValueError, match="redetect_frames"):
+        DetectorConfig(redetect_frames=-1)

@@ -42,6 +42,15 @@ a rally are searched again with weak seeds: beside a player the ball's blob is t
 to seed a tracklet among the whole video's blobs, but a weak flight that leads into a kept
 one (into the bounce after it, out of the hit before it) is found and kept.
 
+The ball stage also looks again where the ball should be (``RedetectConfig``): frame
+differencing merges a ball that passes in front of a moving player into the player's blob
+of change, leaving no candidate for a run of frames. Short online tracks of candidates are
+followed back through the detector's last frames and on into each new one, and where one
+finds no candidate in its gate, a ball-sized peak of change is sought there at full size
+(:meth:`ClassicDetector.redetect`), against the frames on both sides where it can; such
+re-detections become weak extra candidates only when the track meets a candidate of the
+detector's own again after them, for the trajectory stage's hole search to take or leave.
+
 Repeated frames (frame-rate conversion repeats every 6th frame in most real clips) are found
 by their near-zero change and get the previous frame's ball; scene cuts reset the history and
 break tracklets. Pixels are of the frame as decoded (distorted), origin at the centre of the
@@ -179,6 +188,9 @@ class DetectorConfig:
     ``cut_level`` mean grey change above which a frame starts a new shot; ``ball_hue_deg``,
     ``min_saturation``, ``min_value`` the colour that earns the colour bonus (HSV, hue in
     degrees, saturation and value in 0..1) and ``colour_weight`` its size (0 turns it off).
+    ``redetect_frames`` how many recent distinct grey frames are kept for
+    :meth:`ClassicDetector.redetect` (0 keeps none and turns the re-detection off; 30 cost
+    28 MB at 1280x720).
     """
 
     work_width: int = 640
@@ -196,10 +208,12 @@ class DetectorConfig:
     colour_weight: float = 1.0
     min_saturation: float = 0.3
     min_value: float = 0.4
+    redetect_frames: int = 30
 
     def __post_init__(self) -> None:
         own = "DetectorConfig"
         _check_int(own, "work_width", self.work_width, 160)
+        _check_int(own, "redetect_frames", self.redetect_frames, 0)
         _check_int(own, "max_candidates", self.max_candidates, 1)
         for name in (
             "min_contrast",
@@ -343,17 +357,83 @@ class TrackConfig:
 
 
 @dataclass(frozen=True)
+class RedetectConfig:
+    """Settings of the re-detection near the ball's predicted path (:class:`BallTracker`).
+
+    While frames stream in, triplets of the detector's candidates in three consecutive frames
+    that move with a nearly constant velocity (the seed test of :class:`TrackConfig`), each
+    scoring ``seed_score`` and together ``min_track_score`` on average (most triplets of weak
+    blobs are chance), start short online tracks: at most ``max_new`` a frame (best first),
+    at most ``max_tracks`` followed at once (those of the best mean score). Each is followed
+    back through the detector's buffered frames and on into each new frame along its local
+    fit (a line while it has fewer than five points). Where no candidate lies in its growth
+    gate (``TrackConfig.gate_px`` + ``gate_frac`` x speed, widened per miss as in the
+    trajectory stage), :meth:`ClassicDetector.redetect` looks for a ball-sized peak of change
+    inside the gate: the ball merged into a moving player's blob, too weak or too cluttered to
+    be a candidate of its own. The peak's mean change must be ``min_ratio`` times that of the
+    ring around it, and its largest change ``min_contrast`` grey levels and ``contrast_frac``
+    times the track's median contrast (the ball keeps its contrast along a flight).
+    Re-detections are held until the track meets a candidate of the detector's own again (a
+    hole in the ball's path, not a path wandering off along what hides it), then added to
+    their frames' candidates scoring up to ``score``: at most ``TrackConfig.gap_mean_score``,
+    so they lift no tracklet of weaker blobs over the hole search's bar and seed nothing in
+    the first pass. Forward re-detection starts once a track has ``min_points`` points; a
+    track stops at its first miss while it has nothing beside its seed, else after
+    ``max_misses`` missed frames in a row or ``max_run`` re-detections in a row (a ball
+    hidden for long is not re-found on what hides it). ``enabled`` False turns it all off.
+    """
+
+    enabled: bool = True
+    seed_score: float = 0.4
+    min_ratio: float = 2.0
+    min_contrast: float = 10.0
+    contrast_frac: float = 0.5
+    score: float = 0.5
+    max_misses: int = 1
+    min_track_score: float = 1.0
+    min_points: int = 5
+    max_run: int = 12
+    max_tracks: int = 6
+    max_new: int = 2
+
+    def __post_init__(self) -> None:
+        own = "RedetectConfig"
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"{own}.enabled must be a bool, got {self.enabled!r}")
+        for name in ("seed_score", "min_ratio", "min_contrast", "score", "min_track_score"):
+            _check_positive(own, name, getattr(self, name))
+        if not (isinstance(self.contrast_frac, int | float) and 0 <= self.contrast_frac <= 1):
+            raise ValueError(f"{own}.contrast_frac must be in [0, 1], got {self.contrast_frac!r}")
+        if self.min_ratio < 1:
+            raise ValueError(f"{own}.min_ratio must be >= 1, got {self.min_ratio!r}")
+        _check_int(own, "max_misses", self.max_misses, 0)
+        _check_int(own, "min_points", self.min_points, 3)
+        _check_int(own, "max_run", self.max_run, 1)
+        _check_int(own, "max_tracks", self.max_tracks, 1)
+        _check_int(own, "max_new", self.max_new, 1)
+
+
+@dataclass(frozen=True)
 class BallConfig:
-    """The ball stage: the classic detector's and the trajectory stage's settings."""
+    """The ball stage: the classic detector's, the re-detection's and the trajectory stage's
+    settings."""
 
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     track: TrackConfig = field(default_factory=TrackConfig)
+    redetect: RedetectConfig = field(default_factory=RedetectConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.detector, DetectorConfig):
             raise ValueError("BallConfig.detector must be a DetectorConfig")
         if not isinstance(self.track, TrackConfig):
             raise ValueError("BallConfig.track must be a TrackConfig")
+        if not isinstance(self.redetect, RedetectConfig):
+            raise ValueError("BallConfig.redetect must be a RedetectConfig")
+        if self.redetect.score > self.track.gap_mean_score:
+            raise ValueError(
+                "BallConfig.redetect.score must not exceed track.gap_mean_score, got "
+                f"{self.redetect.score} > {self.track.gap_mean_score}"
+            )
 
 
 # --- per-frame candidates ---------------------------------------------------------------------
@@ -456,9 +536,16 @@ class ClassicDetector:
 
     def __init__(self, config: DetectorConfig | None = None) -> None:
         self.config = config or DetectorConfig()
+        # detect() calls so far: redetect() names a frame by how many calls ago it came.
+        self._calls = 0
         self.reset()
 
     def reset(self) -> None:
+        # (call number, full-size grey, camera offset in work px) of the latest distinct frames
+        # of this shot, for redetect().
+        self._ring: deque[tuple[int, NDArray[np.uint8], FloatArray]] = deque(
+            maxlen=max(self.config.redetect_frames, 1)
+        )
         # (small grey, its 3x3 max, its 3x3 min, camera offset, the frame) of the latest
         # distinct frames.
         self._hist: deque[tuple[NDArray, NDArray, NDArray, FloatArray, NDArray]] = deque(
@@ -469,24 +556,27 @@ class ClassicDetector:
         # Changed-pixel counts of the latest distinct frames, the scale a repeat is judged by.
         self._changed: deque[int] = deque(maxlen=25)
 
-    def _small(self, bgr: NDArray[np.uint8]) -> NDArray[np.uint8]:
-        h, w = bgr.shape[:2]
+    def _small(self, grey: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        h, w = grey.shape[:2]
         ws = min(self.config.work_width, w)
         hs = max(16, int(round(h * ws / w)))
-        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
         return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA) if ws < w else grey
 
-    def _push(self, small: NDArray[np.uint8], bgr: NDArray[np.uint8]) -> None:
+    def _push(self, small: NDArray[np.uint8], bgr: NDArray[np.uint8], grey: NDArray) -> None:
         hi, lo = cv2.dilate(small, _KERNEL), cv2.erode(small, _KERNEL)
         self._hist.append((small, hi, lo, self._offset.copy(), bgr))
+        if self.config.redetect_frames:
+            self._ring.append((self._calls - 1, grey, self._offset.copy()))
 
     def detect(self, bgr: NDArray[np.uint8]) -> FrameCandidates:
         bgr = _check_bgr(bgr)
         cfg = self.config
+        self._calls += 1
         if self._size is not None and self._size != bgr.shape[:2]:
             self.reset()
         self._size = bgr.shape[:2]
-        small = self._small(bgr)
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        small = self._small(grey)
         if self._hist:
             last = self._hist[-1][0]
             diff = cv2.absdiff(small, last)
@@ -505,19 +595,123 @@ class ClassicDetector:
             if cv2.mean(diff)[0] > cfg.cut_level:
                 self.reset()
                 self._size = bgr.shape[:2]
-                self._push(small, bgr)
+                self._push(small, bgr, grey)
                 return FrameCandidates(np.zeros((0, N_CAND)), "cut", self._camera(bgr))
             self._changed.append(changed)
             self._offset = self._offset + _camera_shift(last, small)
         if len(self._hist) < cfg.max_gap:
-            self._push(small, bgr)
+            self._push(small, bgr, grey)
             return FrameCandidates(np.zeros((0, N_CAND)), "warmup", self._camera(bgr))
         change = self._change(small)
         # The colour test compares with the frame two back, where the ball was elsewhere.
         background = self._hist[-min(2, len(self._hist))][4]
-        self._push(small, bgr)
+        self._push(small, bgr, grey)
         cands = self._candidates(change, bgr, background)
         return FrameCandidates(cands, "ok", self._camera(bgr))
+
+    def redetect(
+        self,
+        back: int,
+        uv: FloatArray,
+        radius: float,
+        ball_px: float,
+        min_ratio: float = 2.0,
+        min_contrast: float | None = None,
+    ) -> FloatArray | None:
+        """A candidate row (N_CAND,) for the ball near ``uv`` (2,) (full-res px) in the frame
+        of ``back`` detect() calls ago (0: the latest), or None where there is none or that
+        frame is not kept (a repeat, another shot, older than ``redetect_frames``).
+
+        Inside a moving player's blob of change the ball is still a peak of its own size: the
+        change (as :meth:`detect` measures it, and where the next frame is kept also against
+        the frames on both sides, which leaves less of a slow body's edges) is averaged over a
+        ball-sized square (``ball_px`` wide, full-res px) and over the ring around it, and the
+        square within ``radius`` (full-res px) of ``uv`` that stands out most from its ring is
+        taken when its mean change is ``min_ratio`` times the ring's and its peak reaches
+        ``min_contrast`` (grey levels; None: the detector's own). The candidate is its centroid
+        (change above the ring's level as weights), scored 0..1 by contrast (the caller scales
+        it), with colour 0 and fill 1.
+        """
+        cfg = self.config
+        call = self._calls - 1 - int(back)
+        calls = [c for c, _, _ in self._ring]
+        if call not in calls or self._size is None:
+            return None
+        j = calls.index(call)
+        _, cur_full, offset = self._ring[j]
+        h, w = cur_full.shape
+        # At full size, where the ball's centroid is sharper; the 3x3 tolerance of the work
+        # size becomes as many full-size pixels.
+        to_full = w / min(cfg.work_width, w)
+        tol = np.ones((2 * int(round(to_full)) + 1,) * 2, np.uint8)
+        t = tol.shape[0] // 2
+        x, y = float(uv[0]), float(uv[1])
+        if not (math.isfinite(x) and math.isfinite(y)) or not (0 <= x < w and 0 <= y < h):
+            return None
+        kr = int(np.clip(round(ball_px / 2), 1, 8))
+        r = max(float(radius), 1.0)
+        m = int(math.ceil(r)) + 3 * kr + 2
+        xi, yi = int(round(x)), int(round(y))
+        x0, y0, x1, y1 = max(xi - m, 0), max(yi - m, 0), min(xi + m + 1, w), min(yi + m + 1, h)
+        if x1 - x0 < 3 * (2 * kr + 1) or y1 - y0 < 3 * (2 * kr + 1):
+            return None
+        cur = cur_full[y0:y1, x0:x1]
+
+        def tolerant(k: int) -> NDArray[np.uint8] | None:
+            if not 0 <= k < len(self._ring):
+                return None
+            _, ref, ref_offset = self._ring[k]
+            dx, dy = np.rint((offset - ref_offset) * to_full).astype(int)
+            # The reference's pixels that land on the window, and a margin for the tolerance.
+            win = _crop(ref, x0 - dx - t, y0 - dy - t, x1 - dx + t, y1 - dy + t)
+            keep = (slice(t, t + y1 - y0), slice(t, t + x1 - x0))
+            hi, lo = cv2.dilate(win, tol)[keep], cv2.erode(win, tol)[keep]
+            return cv2.max(cv2.subtract(cur, hi), cv2.subtract(lo, cur))
+
+        # Where the next frame is kept, the frames on both sides and the shortest pair do
+        # (fewer frames to compare); else the detector's own pairs.
+        if j + 1 < len(self._ring):
+            pairs = [(-1, 1), tuple(-g for g in cfg.gap_pairs[0])]
+        else:
+            pairs = [tuple(-g for g in p) for p in cfg.gap_pairs]
+        change: NDArray[np.uint8] | None = None
+        for pair in pairs:
+            diffs = [tolerant(j + g) for g in pair]
+            if any(d is None for d in diffs):
+                continue
+            both = diffs[0]
+            for d in diffs[1:]:
+                both = cv2.min(both, d)
+            change = both if change is None else cv2.max(change, both)
+        floor = cfg.min_contrast if min_contrast is None else min_contrast
+        if change is None or float(change.max()) < floor:
+            return None
+        D = change.astype(np.float32)
+        k = 2 * kr + 1
+        inner = cv2.blur(D, (k, k), borderType=cv2.BORDER_REPLICATE)
+        outer = cv2.blur(D, (3 * k, 3 * k), borderType=cv2.BORDER_REPLICATE)
+        ring = (9.0 * outer - inner) / 8.0
+        yy, xx = np.ogrid[y0:y1, x0:x1]
+        near = (xx - x) ** 2 + (yy - y) ** 2 <= r * r
+        response = np.where(near, inner - ring, -np.inf)
+        py, px = np.unravel_index(int(np.argmax(response)), response.shape)
+        level = float(ring[py, px])
+        if not math.isfinite(response[py, px]) or inner[py, px] < min_ratio * max(level, 1.0):
+            return None
+        box = (slice(max(py - kr, 0), py + kr + 1), slice(max(px - kr, 0), px + kr + 1))
+        contrast = float(D[box].max())
+        if contrast < floor:
+            return None
+        wts = np.clip(D[box] - level, 0.0, None)
+        total = float(wts.sum())
+        if total <= 0:
+            return None
+        cx = float((wts * xx[:, box[1]]).sum()) / total
+        cy = float((wts * yy[box[0], :]).sum()) / total
+        area = float((D[box] >= cfg.min_contrast).sum())
+        score = min(contrast / (3.0 * cfg.min_contrast), 1.0)
+        clutter = min(level / max(float(inner[py, px]), 1e-6), 1.0)
+        return np.array([cx, cy, score, area, contrast, 0.0, 1.0, clutter, float(ball_px)])
 
     def _camera(self, bgr: NDArray[np.uint8]) -> FloatArray:
         """The camera's movement since the shot began, in full-res px."""
@@ -695,6 +889,16 @@ def _shifted(img: NDArray[np.uint8], dx: int, dy: int) -> NDArray[np.uint8]:
     return padded[y0 : y0 + h, x0 : x0 + w]
 
 
+def _crop(img: NDArray[np.uint8], x0: int, y0: int, x1: int, y1: int) -> NDArray[np.uint8]:
+    """``img[y0:y1, x0:x1]`` with the parts outside the image replicated from its edge."""
+    h, w = img.shape
+    if x0 >= 0 and y0 >= 0 and x1 <= w and y1 <= h:
+        return img[y0:y1, x0:x1]
+    ys = np.clip(np.arange(y0, y1), 0, h - 1)
+    xs = np.clip(np.arange(x0, x1), 0, w - 1)
+    return np.ascontiguousarray(img[np.ix_(ys, xs)])
+
+
 def _camera_shift(prev: NDArray[np.uint8], cur: NDArray[np.uint8]) -> FloatArray:
     """Translation (dx, dy) in work px that carries ``prev`` onto ``cur`` (phase correlation at
     half the work size: a few tenths of a pixel, all the tolerant difference needs)."""
@@ -823,10 +1027,12 @@ class _Tracklet:
         return self.frames[-1]
 
 
-def _quadratic_predict(frames: FloatArray, pts: FloatArray, at: FloatArray) -> FloatArray:
-    """Least-squares polynomial (degree 2, or lower with few points) of pts (N, 2) over frames
-    (N,), evaluated at ``at`` (M,) -> (M, 2). Frames are centred for conditioning."""
-    deg = min(2, len(frames) - 1)
+def _quadratic_predict(
+    frames: FloatArray, pts: FloatArray, at: FloatArray, degree: int = 2
+) -> FloatArray:
+    """Least-squares polynomial (``degree``, or lower with few points) of pts (N, 2) over
+    frames (N,), evaluated at ``at`` (M,) -> (M, 2). Frames are centred for conditioning."""
+    deg = min(degree, len(frames) - 1)
     c = frames.mean()
     x = frames - c
     # Normal equations of a tiny Vandermonde system: far cheaper than a general fit.
@@ -1100,6 +1306,33 @@ def _seeds(
             rows.append((-score, float(acc[a, b, c]), t, int(ia[a]), int(ib[b]), int(ic[c])))
     rows.sort()
     return [(t, a, b, c) for _, _, t, a, b, c in rows]
+
+
+def _triplets(
+    trio: list[FloatArray], ref: float, cfg: TrackConfig, limit: int, min_mean: float = 0.0
+) -> list[tuple[int, int, int]]:
+    """The best ``limit`` seed triplets (a, b, c) (by summed score, which must average
+    ``min_mean``) of three consecutive frames' candidates, by the test of :func:`_seeds`;
+    for one frame at a time, the score test first so that few triplets are measured."""
+    idx = [np.nonzero(c[:, 2] >= cfg.min_seed_score)[0] for c in trio]
+    if not all(len(i) for i in idx):
+        return []
+    A, B, C = (c[i] for c, i in zip(trio, idx, strict=True))
+    total = A[:, 2, None, None] + B[None, :, 2, None] + C[None, None, :, 2]
+    a, b, c = np.nonzero(total >= 3.0 * min_mean)
+    if not len(a):
+        return []
+    v1, v2 = B[b, :2] - A[a, :2], C[c, :2] - B[b, :2]
+    speed = np.maximum(np.hypot(v1[:, 0], v1[:, 1]), np.hypot(v2[:, 0], v2[:, 1]))
+    acc = np.hypot(*(v2 - v1).T)
+    ok = (
+        (speed <= cfg.max_speed * REFERENCE_WIDTH * ref)
+        & (acc <= cfg.seed_accel_px * ref + cfg.seed_accel_frac * speed)
+        & (speed >= 0.5 * ref)
+    )
+    a, b, c = a[ok], b[ok], c[ok]
+    best = np.argsort(-total[a, b, c], kind="stable")[:limit]
+    return [(int(idx[0][a[k]]), int(idx[1][b[k]]), int(idx[2][c[k]])) for k in best]
 
 
 def _grow(
@@ -1446,16 +1679,42 @@ def _inliers(frames: FloatArray, pts: FloatArray, ref: float, cfg: TrackConfig) 
 # --- the pipeline stage -----------------------------------------------------------------------
 
 
+@dataclass
+class _Online:
+    """An online track of :class:`BallTracker`: positions in the shot's distinct frames, its
+    points (full-res px), the ball's size (thickness of its seed candidates, full-res px) and
+    contrast (grey levels, the median over its seed's candidates), the scores of the
+    detector candidates it took, missed frames and re-detections in a row, and those
+    re-detections themselves (result
+    index, candidate row), held until a candidate of the detector's own ends the run."""
+
+    pos: list[int]
+    pts: list[FloatArray]
+    thick: float
+    contrast: float = 0.0
+    scores: list[float] = field(default_factory=list)
+    misses: int = 0
+    run: int = 0
+    pending: list[tuple[int, FloatArray]] = field(default_factory=list)
+
+
 class BallTracker:
     """The pipeline's ball stage (docs/api-contract.md, "Pipeline frame stages").
 
     ``update`` runs the detector on each frame and writes a provisional ``ball_u``, ``ball_v``,
-    ``ball_visible`` (the candidate nearest the short-term prediction, or the best one);
+    ``ball_visible`` (the candidate nearest the short-term prediction, or the best one). With
+    a detector that can :meth:`~ClassicDetector.redetect` (the classic one), it also follows
+    short online tracks (RedetectConfig) back through the detector's recent frames and on
+    into each new one, and where such a track finds no candidate in its gate it asks for a
+    re-detection there: the ball passing in front of a moving player, merged into the
+    player's blob of change, comes back as an extra, weaker candidate of that frame for the
+    trajectory stage to take or leave;
     ``finish`` links the candidates of the whole video (:func:`link_tracks`) and rewrites those
     columns, with the ball only on matchplay frames when the tracks say which those are.
     ``stats``: ``frames``, ``duplicate_frames``, ``cuts``, ``ball_detected`` (frames with a
     linked detection), ``ball_filled`` (gap frames filled), ``ball_outliers`` (dropped) and
-    ``ball_lost`` (matchplay frames without a ball).
+    ``ball_lost`` (matchplay frames without a ball), ``redetected`` (candidates added by the
+    re-detection).
     """
 
     name = "ball"
@@ -1469,8 +1728,14 @@ class BallTracker:
     def _reset(self) -> None:
         self._frames: list[int] = []
         self._results: list[FrameCandidates] = []
+        self._own: list[FloatArray] = []
         self._width = 0
         self._recent: deque[FloatArray] = deque(maxlen=2)
+        # Result indices of this shot's distinct frames (the online tracks' time axis), and
+        # the online tracks being followed.
+        self._shot: list[int] = []
+        self._online: list[_Online] = []
+        self._seed_cfg = replace(self.config.track, min_seed_score=self.config.redetect.seed_score)
         self.stats = dict.fromkeys(
             (
                 "frames",
@@ -1480,6 +1745,7 @@ class BallTracker:
                 "ball_filled",
                 "ball_outliers",
                 "ball_lost",
+                "redetected",
             ),
             0,
         )
@@ -1488,6 +1754,9 @@ class BallTracker:
         res = self.detector.detect(bgr)
         self._frames.append(int(frame_index))
         self._results.append(res)
+        # The detector's own candidates, which the online tracks follow (not each other's
+        # re-detections, added to the results).
+        self._own.append(res.cands)
         self._width = bgr.shape[1]
         self.stats["frames"] += 1
         self.stats["duplicate_frames"] += res.status == "duplicate"
@@ -1498,6 +1767,135 @@ class BallTracker:
             row["ball_visible"] = False
         else:
             row["ball_u"], row["ball_v"], row["ball_visible"] = float(uv[0]), float(uv[1]), True
+        if self.config.redetect.enabled and hasattr(self.detector, "redetect"):
+            self._follow_online(len(self._results) - 1)
+
+    def _follow_online(self, k: int) -> None:
+        """Carry the online tracks into result ``k`` (the latest) and start new ones from its
+        seed triplets, followed back through the buffered frames; re-detections where a
+        track's gate holds no candidate are added to those frames' results."""
+        res = self._results[k]
+        if res.status == "duplicate":
+            return
+        if res.status == "cut":
+            self._shot.clear()
+            self._online.clear()
+        self._shot.append(k)
+        n = len(self._shot) - 1
+        if res.status != "ok":
+            return
+        rcfg = self.config.redetect
+        # Where the tracks were in the last two frames, ended ones included: a triplet that
+        # starts with both of those points has been searched back already.
+        before = [(tr.pts[-2], tr.pts[-1]) for tr in self._online if tr.pos[-2:] == [n - 2, n - 1]]
+        self._online = [tr for tr in self._online if self._extend(tr, n, +1)]
+        if n < 2:
+            return
+        trio = [self._own[self._shot[m]] for m in (n - 2, n - 1, n)]
+        ref = self._width / REFERENCE_WIDTH
+        seed_cfg = self._seed_cfg
+        ends = [tr.pts[-1] for tr in self._online if tr.pos[-1] == n]
+        slow = self.config.track.min_speed_px * ref
+        started = 0
+        for ia, ib, ic in _triplets(trio, ref, seed_cfg, 4 * rcfg.max_new, rcfg.min_track_score):
+            if started >= rcfg.max_new:
+                break
+            rows = np.array([trio[m][i] for m, i in enumerate((ia, ib, ic))])
+            end = rows[2, :2]
+            # One track per ball: a triplet that an online track already runs through (or
+            # one that a track started from this frame took) starts nothing; nor does one
+            # that crawls (a player's limb, which the trajectory stage rejects anyway).
+            if (
+                any(math.hypot(*(end - e)) <= 1.0 for e in ends)
+                or any(
+                    math.hypot(*(rows[0, :2] - a)) + math.hypot(*(rows[1, :2] - b)) <= 1.0
+                    for a, b in before
+                )
+                or np.hypot(*np.diff(rows[:, :2], axis=0).T).min() < slow
+            ):
+                continue
+            tr = _Online(
+                [n - 2, n - 1, n], [r[:2].copy() for r in rows], float(np.median(rows[:, 8]))
+            )
+            tr.contrast = float(np.median(rows[:, 4]))
+            tr.scores = rows[:, 2].tolist()
+            for m in range(n - 3, max(n - 1 - self.config.detector.redetect_frames, -1), -1):
+                if not self._extend(tr, m, -1):
+                    break
+            self._online.append(tr)
+            ends.append(end)
+            started += 1
+        if len(self._online) > rcfg.max_tracks:
+            # The most ball-like tracks are followed on; a new one has already searched back.
+            self._online.sort(key=lambda t: -float(np.mean(t.scores)))
+            del self._online[rcfg.max_tracks :]
+
+    def _add_candidate(self, k: int, row: FloatArray) -> None:
+        res = self._results[k]
+        c = res.cands
+        if len(c) and np.hypot(c[:, 0] - row[0], c[:, 1] - row[1]).min() <= 1.0:
+            return  # the detector's own candidate, or one re-detected before
+        cands = np.vstack([c, row[None]])
+        order = np.argsort(-cands[:, 2], kind="stable")
+        self._results[k] = FrameCandidates(cands[order], res.status, res.camera)
+        self.stats["redetected"] += 1
+
+    def _extend(self, tr: _Online, m: int, step: int) -> bool:
+        """Add shot frame ``m`` (just after the track for ``step`` +1, just before it for -1)
+        to an online track: the candidate nearest its prediction within the growth gate, else
+        a re-detection there. False when the track should stop."""
+        tcfg, rcfg = self.config.track, self.config.redetect
+        ref = self._width / REFERENCE_WIDTH
+        w = tcfg.fit_window
+        pos, pts = (tr.pos[-w:], tr.pts[-w:]) if step > 0 else (tr.pos[:w], tr.pts[:w])
+        fr, p = np.asarray(pos, np.float64), np.asarray(pts)
+        # A parabola through three or four noisy points swings wide a frame out of them.
+        degree = 2 if len(fr) >= 5 else 1
+        pred = _quadratic_predict(fr, p, np.array([float(m)]), degree)[0]
+        end, near = (-1, -2) if step > 0 else (0, 1)
+        speed = float(np.hypot(*(p[end] - p[near]))) / abs(fr[end] - fr[near])
+        gate = (tcfg.gate_px * ref + tcfg.gate_frac * speed) * (1.0 + 0.5 * tr.misses)
+        k = self._shot[m]
+        res = self._results[k]
+        c = self._own[k]
+        found: FloatArray | None = None
+        if len(c):
+            d = np.hypot(c[:, 0] - pred[0], c[:, 1] - pred[1])
+            j = int(np.argmin(d))
+            if d[j] <= gate:
+                found, tr.run = c[j, :2].copy(), 0
+                tr.scores.append(float(c[j, 2]))
+        # A track just seeded looks back (the ball coming out of clutter) but follows on with
+        # re-detections only once it is ``min_points`` long: most fresh triplets are chance.
+        if found is None and res.status == "ok" and (step < 0 or len(tr.pos) >= rcfg.min_points):
+            back = len(self._results) - 1 - k
+            # The ball keeps its contrast along a flight; a much fainter peak is something else.
+            floor = max(rcfg.min_contrast, rcfg.contrast_frac * tr.contrast)
+            row = self.detector.redetect(  # type: ignore[attr-defined]
+                back, pred, gate, tr.thick, rcfg.min_ratio, floor
+            )
+            if row is not None:
+                row[2] *= rcfg.score
+                tr.pending.append((k, row))
+                found, tr.run = row[:2].copy(), tr.run + 1
+        if found is None:
+            tr.misses += 1
+            # A seed that finds nothing next to it is chance far more often than a ball.
+            return tr.misses <= rcfg.max_misses and len(tr.pos) > 3
+        if tr.run == 0 and tr.pending:
+            # The ball found again past the re-detections: they were a hole in its track,
+            # not a path wandering off along whatever hides it.
+            for kk, row in tr.pending:
+                self._add_candidate(kk, row)
+            tr.pending.clear()
+        tr.misses = 0
+        if step > 0:
+            tr.pos.append(m)
+            tr.pts.append(found)
+        else:
+            tr.pos.insert(0, m)
+            tr.pts.insert(0, found)
+        return tr.run <= rcfg.max_run
 
     def _provisional(self, res: FrameCandidates) -> FloatArray | None:
         if res.status == "duplicate":
