@@ -1,6 +1,7 @@
 """Frames per second of `courtnav extract` on one synthetic match, beside decode-only speed.
 
     python bench/bench_extract.py MATCH_DIR [--oracle court,ball,player,hits] [--runs 3]
+        [--hits-model M | --events-model M]
 
 MATCH_DIR is the output of `courtnav synth match` (match.mp4 + truth). Both figures come from
 the same file in the same process, so their ratio says what the stages cost on top of the
@@ -26,10 +27,15 @@ def main() -> None:
     parser.add_argument("match_dir", type=Path)
     parser.add_argument("--oracle", default="hits")
     parser.add_argument("--hits-model", default=None)
+    parser.add_argument("--events-model", default=None, help="hits from the ball track")
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
     video = args.match_dir / "match.mp4"
-    config = ExtractConfig(oracle=parse_oracle(args.oracle), hits_model=args.hits_model)
+    config = ExtractConfig(
+        oracle=parse_oracle(args.oracle),
+        hits_model=args.hits_model,
+        events_model=args.events_model,
+    )
     H = default_canonical_camera().H
 
     decode, full, stages = [], [], []

@@ -156,8 +156,19 @@ def test_spoil_hides_the_ball_beside_a_body():
     assert np.isnan(out[40:60]).all() and np.array_equal(out[~beside], uv[~beside])
 
 
+def test_spoil_can_lose_a_serves_toss():
+    uv = np.column_stack([np.arange(100.0), np.full(100, 300.0)])
+    clean = TrackerNoise.none()
+    lose = TrackerNoise(**{**clean.__dict__, "toss_lost": (1.0, 1.0)})
+    out = spoil(uv, np.zeros(100, bool), 720, 25.0, lose, np.random.default_rng(0), [(10, 30)])
+    assert np.isnan(out[10:30]).all() and np.isfinite(out[:10]).all()
+    kept = spoil(uv, np.zeros(100, bool), 720, 25.0, clean, np.random.default_rng(0), [(10, 30)])
+    assert np.array_equal(kept, uv)
+
+
 @pytest.mark.parametrize(
-    "field, value", [("dropout", (0.5, 0.2)), ("burst_frames", (0, 3)), ("body_m", 0.0)]
+    "field, value",
+    [("dropout", (0.5, 0.2)), ("burst_frames", (0, 3)), ("body_m", 0.0), ("toss_lost", (0, 2))],
 )
 def test_tracker_noise_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):

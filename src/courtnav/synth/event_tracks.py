@@ -5,7 +5,8 @@ ball (`synth.rally.generate_match`) seen through the director's main camera
 (`synth.director.main_camera_path`), then spoilt the way trackers spoil it (`TrackerNoise`):
 pixel noise that grows with the ball's image speed (a blurred ball's centroid wanders along
 its streak), frames lost alone and in runs, the ball hidden for most of the frames it spends
-beside a player's body (that is where it is hit), and the odd report somewhere else. Every
+beside a player's body (that is where it is hit), the serve's toss often not tracked at all
+(slow, high, against the crowd), and the odd report somewhere else. Every
 spoiling is drawn per match from a range, so no one tracker's habits are learnt.
 
 No video is rendered: a ten-minute match at 50 fps takes a few seconds.
@@ -37,8 +38,9 @@ class TrackerNoise:
     per pixel of image motion per frame; ``dropout`` share of frames lost alone;
     ``burst_rate_hz`` and ``burst_frames`` runs of lost frames (how often, how long);
     ``occlusion`` chance that a frame with the ball within ``body_m`` of a player (and below
-    ``body_top_m``) is lost; ``outlier`` share of frames reported ``outlier_px`` (at 1080
-    rows) or less away from the ball."""
+    ``body_top_m``) is lost; ``toss_lost`` chance that a serve's toss, from the ball's first
+    frame in view to the contact, is not tracked; ``outlier`` share of frames reported
+    ``outlier_px`` (at 1080 rows) or less away from the ball."""
 
     sigma_px: tuple[float, float] = (0.5, 2.0)
     blur: tuple[float, float] = (0.02, 0.15)
@@ -48,6 +50,7 @@ class TrackerNoise:
     occlusion: tuple[float, float] = (0.3, 0.9)
     body_m: float = 0.9
     body_top_m: float = 2.3
+    toss_lost: tuple[float, float] = (0.2, 0.6)
     outlier: tuple[float, float] = (0.0, 0.03)
     outlier_px: float = 300.0
 
@@ -55,7 +58,7 @@ class TrackerNoise:
         own = "TrackerNoise"
         _check_range(own, "sigma_px", self.sigma_px, 0.0, 50.0)
         _check_range(own, "blur", self.blur, 0.0, 2.0)
-        for name in ("dropout", "occlusion", "outlier"):
+        for name in ("dropout", "occlusion", "toss_lost", "outlier"):
             _check_range(own, name, getattr(self, name), 0.0, 1.0)
         _check_range(own, "burst_rate_hz", self.burst_rate_hz, 0.0, 50.0)
         lo, hi = self.burst_frames
@@ -69,8 +72,16 @@ class TrackerNoise:
     @classmethod
     def none(cls) -> TrackerNoise:
         """A perfect tracker: every ball in frame, where it is."""
+        zero = (0.0, 0.0)
         return cls(
-            (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (1, 1), (0.0, 0.0), 0.9, 2.3, (0.0, 0.0)
+            sigma_px=zero,
+            blur=zero,
+            dropout=zero,
+            burst_rate_hz=zero,
+            burst_frames=(1, 1),
+            occlusion=zero,
+            toss_lost=zero,
+            outlier=zero,
         )
 
 
@@ -112,9 +123,11 @@ def spoil(
     fps: float,
     noise: TrackerNoise,
     rng: np.random.Generator,
+    tosses: list[tuple[int, int]] = (),
 ) -> np.ndarray:
     """True pixels ``uv`` (N, 2) (NaN where not in view) as a tracker would report them; see
-    :class:`TrackerNoise`. ``beside_body`` (N,) marks frames with the ball next to a player."""
+    :class:`TrackerNoise`. ``beside_body`` (N,) marks frames with the ball next to a player;
+    ``tosses`` are the [start, end) frames of the serves' tosses."""
     n = len(uv)
     out = uv.copy()
     scale = height / 1080.0
@@ -128,11 +141,29 @@ def spoil(
     n_bursts = rng.poisson(rng.uniform(*noise.burst_rate_hz) * n / fps)
     for start in rng.integers(0, max(n, 1), n_bursts):
         lost[start : start + rng.integers(noise.burst_frames[0], noise.burst_frames[1] + 1)] = True
+    toss_lost = rng.uniform(*noise.toss_lost)
+    for start, end in tosses:
+        if rng.random() < toss_lost:
+            lost[start:end] = True
     odd = (rng.random(n) < rng.uniform(*noise.outlier)) & np.isfinite(uv[:, 0])
     angle = rng.uniform(0, 2 * np.pi, n)
     reach = rng.uniform(0.1, 1.0, n) * noise.outlier_px * scale
     out[odd] += np.column_stack([np.cos(angle), np.sin(angle)])[odd] * reach[odd, None]
     out[lost] = np.nan
+    return out
+
+
+def _tosses(script) -> list[tuple[int, int]]:
+    """[start, end) frames of each point's toss: from the ball's first frame in view in the
+    point to its serve's contact (inclusive)."""
+    out = []
+    seen = np.isfinite(np.asarray(script.ball_position, dtype=np.float64)).all(axis=1)
+    point = np.asarray(script.point_id)
+    hits = script.events[script.events["kind"] == "hit"]
+    for pid, first in hits.groupby("point_id")["frame"].min().items():
+        frames = np.nonzero((point == pid) & seen)[0]
+        if len(frames) and frames[0] <= first:
+            out.append((int(frames[0]), int(first) + 1))
     return out
 
 
@@ -159,7 +190,7 @@ def simulate_event_track(
     near_body = np.hypot(*(ball[:, None, :2] - players).transpose(2, 0, 1)).min(axis=1)
     beside = np.nan_to_num(near_body, nan=np.inf) <= noise.body_m
     beside &= np.nan_to_num(ball[:, 2], nan=np.inf) <= noise.body_top_m
-    spoilt = spoil(uv, beside, height, fps, noise, rng)
+    spoilt = spoil(uv, beside, height, fps, noise, rng, _tosses(script))
     # A tracker reports pixels of the image only.
     inside = (spoilt >= 0).all(axis=1) & (spoilt[:, 0] < width) & (spoilt[:, 1] < height)
     spoilt[~inside] = np.nan
