@@ -6,12 +6,17 @@ tracker's ball pixels at 1920x1080 with hand-labelled hits and bounces), read wi
 Scored over whole points (the ball bounced before a serve and picked up after a point
 included) and, as ``rally``, from 0.5 s before each point's first labelled event to 0.5 s
 after its last. Halves: ``even`` and ``odd`` points by file number.
+Real clips (``--clips``, with ``--real``): the shared ATP clips through the classic ball
+tracker, then the event finder, against the verified hits of `bench_hits.REAL_HITS` (audio
+time; the contact is seen in the frames 40-100 ms earlier, so a hit found between 220 ms
+before and 80 ms after it counts). The clips' other hits are not labelled: their precision
+cannot be scored, only the hits reported counted.
 Synthetic: ``--synthetic N`` held-out simulated tracks (seeds 9000 up, never used in
 training), at 25, 30, 50 and 60 fps in turn.
 
 Events match one to one within ``--tolerance`` seconds (`extract.hits.evaluate_hits`).
 
-    python bench/bench_ball_events.py --model M [--real ../shared/real] [--synthetic 8]
+    python bench/bench_ball_events.py --model M [--real ../shared/real [--clips]] [--synthetic 8]
 
 Train the model first: ``courtnav ball events-train --out M``.
 """
@@ -89,6 +94,39 @@ def real(model: BallEventModel, root: Path, fps: float, tol: float) -> dict:
     return {"points": len(files), "fps": fps, **speed, **_summary(total)}
 
 
+def real_clips(model: BallEventModel, root: Path) -> dict:
+    import pandas as pd
+
+    from bench_hits import REAL_HITS
+    from courtnav.extract.ball import BallTracker
+    from courtnav.extract.media import iter_frames, probe
+
+    found_verified, n_verified, reported, clips = 0, 0, 0, {}
+    for name, hits in REAL_HITS.items():
+        path = root / "tennis" / "clips" / f"{name}.mp4"
+        info = probe(path)
+        tracker, rows = BallTracker(), []
+        for index, t, bgr in iter_frames(path):
+            row = {"frame": index, "t": t}
+            tracker.update(index, t, bgr, row)
+            rows.append(row)
+        tracks = tracker.finish(pd.DataFrame(rows))
+        seen = tracks["ball_visible"].to_numpy(dtype=bool)
+        uv = np.where(seen[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=float), np.nan)
+        events = model.find_events(tracks["t"].to_numpy(dtype=float), uv, info.height, info.width)
+        found = events.loc[events["kind"] == "hit", "t"].to_numpy()
+        ok = [bool(np.any((found >= h - 0.22) & (found <= h + 0.08))) for h in hits]
+        found_verified += sum(ok)
+        n_verified += len(hits)
+        reported += len(found)
+        clips[name] = {"hits": np.round(found, 3).tolist(), "verified": hits, "found": ok}
+    return {
+        "verified_found": f"{found_verified} of {n_verified}",
+        "hits_reported": reported,
+        "clips": clips,
+    }
+
+
 def synthetic(model: BallEventModel, n: int, minutes: float, tol: float) -> dict:
     from courtnav.synth.event_tracks import simulate_event_track
 
@@ -115,6 +153,7 @@ def main() -> None:
     ap.add_argument("--model", type=Path, required=True, help="a ball event model (.safetensors)")
     ap.add_argument("--real", type=Path, default=None, help="the shared real folder")
     ap.add_argument("--fps", type=float, default=50.0, help="frame rate of the real points")
+    ap.add_argument("--clips", action="store_true", help="also the real ATP clips (--real)")
     ap.add_argument("--synthetic", type=int, default=0, help="held-out simulated tracks")
     ap.add_argument("--minutes", type=float, default=10.0, help="length of each simulated track")
     ap.add_argument("--tolerance", type=float, default=0.08, help="match window (s)")
@@ -123,6 +162,8 @@ def main() -> None:
     report: dict = {}
     if args.real is not None:
         report["real"] = real(model, args.real, args.fps, args.tolerance)
+        if args.clips:
+            report["real_clips"] = real_clips(model, args.real)
     if args.synthetic:
         report["synthetic"] = synthetic(model, args.synthetic, args.minutes, args.tolerance)
     print(json.dumps(report, indent=1))

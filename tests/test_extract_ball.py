@@ -940,3 +940,20 @@ def test_redetected_candidates_stay_below_the_seed_score():
         BallConfig(track=TrackConfig(gap_mean_score=0.3))
     with pytest.raises(ValueError, match="redetect_frames"):
         DetectorConfig(redetect_frames=-1)
+
+
+@pytest.mark.parametrize("off_px", [4.0, 4.5])
+def test_growth_gives_up_a_point_off_the_ball_that_bent_its_fit(off_px):
+    # A ball slowing towards the top of its arc, whose blob in frame 12 sits a few px off it
+    # (merged with something beside it): the fit through that point bends away from the ball,
+    # and growth must not stop there (leaving the rest to a second tracklet) but drop it.
+    n = 30
+    t = np.arange(n, dtype=float)
+    ball = np.column_stack([600 - 2.4 * t, 260 - 12.0 * t + 0.35 * t**2])
+    cands = [np.array([[*ball[f], 2.5]]) for f in range(n)]
+    cands[12] = np.array([[ball[12, 0] + 1.0, ball[12, 1] + off_px, 0.9]])
+    r = link_tracks(cands, np.zeros(n, bool), 1280)
+    assert r.tracks == 1
+    assert 12 not in r.tracklets[0].frames
+    assert r.visible.all()
+    assert np.hypot(*(r.uv - ball).T).max() < 1.0

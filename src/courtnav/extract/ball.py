@@ -259,7 +259,10 @@ class TrackConfig:
     at most ``max_speed`` (fraction of the frame width per frame) and changing velocity by at
     most ``seed_accel_px`` + ``seed_accel_frac`` x speed. Growth: the next candidate within
     ``gate_px`` + ``gate_frac`` x speed of the local quadratic fit of the last ``fit_window``
-    points, through up to ``max_gap`` missed frames (filled later). Acceptance:
+    points, through up to ``max_gap`` missed frames (filled later); where the gate is empty just
+    after a point that growth took, the fit without that point is tried too, and the point is
+    given up when that finds a candidate (a blob a few px off the ball, merged with something
+    beside it, bends the fit away from the ball slowing at the top of its arc). Acceptance:
     ``min_detections``, ``min_path_px`` (a tracklet that barely moves is a flicker),
     ``min_mean_score`` (the mean of its candidates' scores: a moving player's hand or wheel
     makes long tracklets of weak, cluttered blobs), ``min_speed_px`` (mean px per frame: heads
@@ -1349,6 +1352,7 @@ def _grow(
     f = tr.frames[-1] if step > 0 else tr.frames[0]
     seg = segment[f]
     misses = 0
+    added = 0  # points this call took (only those may be given up again)
     while True:
         f += step
         if not (0 <= f < F) or segment[f] != seg:
@@ -1369,6 +1373,24 @@ def _grow(
             d = np.hypot(c[:, 0] - pred[0], c[:, 1] - pred[1])
             d[claimed[f]] = np.inf
             j = int(np.argmin(d))
+            if d[j] > gate and misses == 0 and added and len(tr.frames) > cfg.fit_window:
+                # Nothing where the fit leads: perhaps the point just taken was off the ball
+                # (its blob merged with something beside it) and bent the fit. Without it,
+                # the fit of the points before may still find the ball; the bad point goes.
+                inner = slice(-cfg.fit_window - 1, -1) if step > 0 else slice(1, cfg.fit_window + 1)
+                alt = _quadratic_predict(
+                    np.asarray(tr.frames[inner], np.float64),
+                    np.asarray(tr.pts[inner]),
+                    np.array([float(f)]),
+                )[0]
+                d_alt = np.hypot(c[:, 0] - alt[0], c[:, 1] - alt[1])
+                d_alt[claimed[f]] = np.inf
+                j_alt = int(np.argmin(d_alt))
+                if d_alt[j_alt] <= gate:
+                    j, d = j_alt, d_alt
+                    for seq in (tr.frames, tr.idx, tr.pts):
+                        seq.pop(-1 if step > 0 else 0)
+                    added -= 1
             if d[j] <= gate:
                 found = True
                 if step > 0:
@@ -1380,6 +1402,7 @@ def _grow(
                     tr.idx.insert(0, j)
                     tr.pts.insert(0, c[j, :2])
                 misses = 0
+                added += 1
         if not found:
             misses += 1
             if misses > cfg.max_gap:
