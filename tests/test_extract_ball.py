@@ -746,11 +746,10 @@ def test_classic_tracker_on_a_held_out_synthetic_match(tmp_path):
     scores = _evaluate_match(match, BallTracker())
     print(scores)
     assert scores["n_truth"] > 200
-    # Measured here: precision 0.98, recall 0.99. On nine pre-rendered 1.5-minute matches of
-    # five styles (held-out indoor_grey seeds 901, 903 among them): precision 0.94-0.99,
-    # recall 0.95-0.97; the lowest precision (olympic_blue 902) is mostly the ball seen
-    # through the net mesh, which the renderer's truth counts as hidden.
-    assert scores["precision"] >= 0.93 and scores["recall"] >= 0.93
+    # Measured here: precision 0.982, recall 0.991. On the held-out indoor_grey renders of
+    # seeds 901, 903, 905 and 907 (1.5 minutes each): precision 0.981-0.995, recall
+    # 0.951-0.987 (docs/results.md).
+    assert scores["precision"] >= 0.95 and scores["recall"] >= 0.95
 
 
 @pytest.mark.slow

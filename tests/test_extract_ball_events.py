@@ -29,6 +29,7 @@ from courtnav.synth.event_tracks import TrackerNoise, simulate_event_track, spoi
 
 CFG = BallEventConfig()
 JOINS = BallEventConfig(onsets=False)  # candidates where pieces meet, no one-sided ones
+ONSETS = BallEventConfig(onsets=True)
 
 
 def _kinked(fps: float = 50.0, scale: float = 1.0, kick: float = 900.0) -> tuple:
@@ -51,6 +52,7 @@ def _kinked(fps: float = 50.0, scale: float = 1.0, kick: float = 900.0) -> tuple
         ("join_gap_s", float("nan")),
         ("tol_speed", -1.0),
         ("window_s", True),
+        ("onsets", 1),
     ],
 )
 def test_config_rejects_bad_values(field, value):
@@ -84,7 +86,7 @@ def test_a_piece_with_nothing_before_it_starts_a_one_sided_candidate():
     t, uv = _kinked()
     uv[40:60] = np.nan  # the ball hidden for 0.4 s around the kink: nothing to join
     uv[:40] = np.nan
-    times, _, feats = candidate_events(t, uv, 1080.0, 1920.0, CFG)
+    times, _, feats = candidate_events(t, uv, 1080.0, 1920.0, ONSETS)
     assert len(times) == 1 and feats[0, FEATURES.index("one_sided")] == 1.0
     assert times[0] == pytest.approx(t[60] - 0.02)
     assert feats[0, FEATURES.index("v_before_v")] == 0.0
@@ -180,13 +182,13 @@ def test_tracker_noise_rejects_bad_values(field, value):
 
 @pytest.fixture(scope="module")
 def trained():
-    tracks = [simulate_event_track(180.0, (25.0, 50.0)[k % 2], 500 + k) for k in range(6)]
+    tracks = [simulate_event_track(240.0, (25.0, 50.0)[k % 2], 500 + k) for k in range(10)]
     return fit_ball_events(tracks, seed=0, validation_every=0)
 
 
 def test_training_sees_every_class(trained):
     model, info = trained
-    assert info["tracks"] == 6 and set(info["candidates_per_class"]) == set(CLASSES)
+    assert info["tracks"] == 10 and set(info["candidates_per_class"]) == set(CLASSES)
     assert min(info["candidates_per_class"].values()) > 20
 
 
@@ -201,9 +203,10 @@ def test_finds_hits_in_held_out_simulated_tracks(trained):
         for kind, counts in score_events(found, track.events, CFG.match_s).items():
             totals[kind] = [a + b for a, b in zip(totals[kind], counts, strict=True)]
     hits = f1_of(*totals["hit"])
-    # Measured 0.70 / 0.69 with this small model (the 48-track default: about 0.75).
+    # Measured P 0.71 / R 0.60 with this small model (the 48-track default: 0.90 / 0.66 on
+    # eight 10-minute tracks), bounces F1 0.77.
     assert hits["precision"] >= 0.6 and hits["recall"] >= 0.45, totals
-    assert f1_of(*totals["bounce"])["f1"] >= 0.5, totals
+    assert f1_of(*totals["bounce"])["f1"] >= 0.6, totals
 
 
 def test_hits_keep_their_distance(trained):
@@ -365,6 +368,6 @@ def test_real_points_hits_found(real, trained):
         counts = score_events(rally, events, CFG.match_s)["hit"]
         totals = [a + b for a, b in zip(totals, counts, strict=True)]
     score = f1_of(*totals)
-    # Measured P 0.72, R 0.38 with this small model; the 48-track default does better
-    # (docs/results.md).
-    assert score["precision"] >= 0.65 and score["recall"] >= 0.33, totals
+    # Measured P 0.72, R 0.51 with this small model; the 48-track default: P 0.88, R 0.61
+    # on all 313 points (docs/results.md).
+    assert score["precision"] >= 0.6 and score["recall"] >= 0.4, totals

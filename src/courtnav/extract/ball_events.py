@@ -110,7 +110,9 @@ class BallEventConfig:
     match_s: float = 0.08
     min_hit_p: float = 0.35
     min_hit_gap_s: float = 0.3
-    onsets: bool = True
+    # One-sided candidates raised the real hits' candidate recall (0.82 -> 0.85) but not their
+    # F1 (0.734 -> 0.728 within rallies): off by default (docs/results.md).
+    onsets: bool = False
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -50,7 +50,9 @@ class TrackerNoise:
     occlusion: tuple[float, float] = (0.3, 0.9)
     body_m: float = 0.9
     body_top_m: float = 2.3
-    toss_lost: tuple[float, float] = (0.2, 0.6)
+    # Off by default: with (0.2, 0.6) the real hits' precision fell (0.897 -> 0.812 within
+    # rallies, docs/results.md), the one-sided candidates it teaches being mostly not hits.
+    toss_lost: tuple[float, float] = (0.0, 0.0)
     outlier: tuple[float, float] = (0.0, 0.03)
     outlier_px: float = 300.0
 
