@@ -145,10 +145,9 @@ def events_train(
     seed: int = typer.Option(0, min=0, help="Seed: the same seed and sizes give the same model."),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary instead of text."),
 ) -> None:
-    """Train the ball-track event finder (hits and bounces from where the ball's path breaks)
-    on simulated broadcast ball tracks, and save it to OUT.
+    """Train the ball-track event finder on simulated ball tracks and save it to OUT.
 
-    The tracks are the match simulator's ball through the director's main camera, spoilt as
+    It finds hits and bounces where the ball's image path breaks. The tracks are the match simulator's ball through the director's main camera, spoilt as
     ball trackers spoil them; their frame rates cycle through 25, 30, 50 and 60 fps. No
     video is rendered (some 7 s per 10-minute track).
     """
