@@ -225,7 +225,7 @@ def test_no_ball_no_events(trained):
 
 def test_model_round_trip(trained, tmp_path):
     model, _ = trained
-    path = model.save(tmp_path / "events.safetensors")
+    path = model.save(tmp_path / "new" / "events.safetensors")
     again = BallEventModel.load(path)
     feats = np.random.default_rng(0).normal(size=(5, len(FEATURES)))
     assert np.allclose(again.probabilities(feats), model.probabilities(feats))

@@ -147,9 +147,10 @@ def events_train(
 ) -> None:
     """Train the ball-track event finder on simulated ball tracks and save it to OUT.
 
-    It finds hits and bounces where the ball's image path breaks. The tracks are the match simulator's ball through the director's main camera, spoilt as
-    ball trackers spoil them; their frame rates cycle through 25, 30, 50 and 60 fps. No
-    video is rendered (some 7 s per 10-minute track).
+    It finds hits and bounces where the ball's image path breaks. The tracks are the match
+    simulator's ball through the director's main camera, spoilt as ball trackers spoil them;
+    their frame rates cycle through 25, 30, 50 and 60 fps. No video is rendered (some 7 s
+    per 10-minute track).
     """
     from courtnav.extract.ball_events import fit_ball_events
     from courtnav.synth.event_tracks import simulate_event_track

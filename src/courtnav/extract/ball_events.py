@@ -568,6 +568,7 @@ class BallEventModel:
             "layers": str(len(self.weights)),
         }
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
         blob = save({k: np.ascontiguousarray(v) for k, v in tensors.items()}, metadata=meta)
         with atomic_write(path, "wb") as handle:
             handle.write(blob)
