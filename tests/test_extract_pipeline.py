@@ -178,6 +178,7 @@ def test_cli_extract_resumes_and_reports_bad_files(match, tmp_path):
     assert res.exit_code == 1  # one video failed, the other went on
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert len(summary["videos"]) == 1 and len(summary["failed"]) == 1
+    assert summary["videos"][0]["hits_from"] == "truth"
     assert "junk.mp4" in summary["failed"][0]["error"]
     dataset = load_dataset(out)
     assert len(dataset.episodes) == summary["episodes"]

@@ -167,7 +167,8 @@ def extract(
             stages = ", ".join(f"{k} {v:.1f}s" for k, v in r["stage_seconds"].items())
             typer.echo(
                 f"{r['video_id']}: {r['frames_read']} frames, {r['frames_matchplay']} "
-                f"matchplay, {r['hits']} hits, {r['episodes']} episodes "
+                f"matchplay, {r['hits']} hits (from the {r.get('hits_from', 'sound')}), "
+                f"{r['episodes']} episodes "
                 f"({r['episodes_flagged']} flagged); no court {r['no_court']}, ball lost "
                 f"{r['ball_lost']}, player lost {r['player_lost']}; {stages}"
             )
