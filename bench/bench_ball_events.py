@@ -33,7 +33,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
 
-from courtnav.extract.ball_events import BallEventModel, read_action_track
+from courtnav.extract.ball_events import BallEventModel, f1_of, read_action_track
 from courtnav.extract.hits import evaluate_hits
 
 KINDS = ("hit", "bounce")
@@ -50,17 +50,8 @@ def _add(total: dict, key: str, pred: np.ndarray, true: np.ndarray, tol: float) 
 def _summary(total: dict) -> dict:
     out = {}
     for key, (tp, fp, fn) in sorted(total.items()):
-        p = tp / (tp + fp) if tp + fp else 1.0
-        r = tp / (tp + fn) if tp + fn else 1.0
-        f1 = 2 * p * r / (p + r) if p + r else 0.0
-        out[key] = {
-            "precision": round(p, 3),
-            "recall": round(r, 3),
-            "f1": round(f1, 3),
-            "tp": tp,
-            "fp": fp,
-            "fn": fn,
-        }
+        scores = {k: round(v, 3) for k, v in f1_of(tp, fp, fn).items()}
+        out[key] = {**scores, "tp": tp, "fp": fp, "fn": fn}
     return out
 
 

@@ -352,15 +352,8 @@ def label_candidates(times: FloatArray, events: pd.DataFrame, match_s: float) ->
         return labels
     et = events["t"].to_numpy(dtype=np.float64)
     kinds = events["kind"].to_numpy()
-    order = np.argsort(et)
-    et, kinds = et[order], kinds[order]
-    j = (
-        np.clip(np.searchsorted(et, times), 1, len(et) - 1)
-        if len(et) > 1
-        else np.zeros(len(times), dtype=np.int64)
-    )
-    if len(et) > 1:
-        j = np.where(np.abs(et[j - 1] - times) <= np.abs(et[j] - times), j - 1, j)
+    # A track holds a few thousand candidates and events at most: the full table is cheap.
+    j = np.argmin(np.abs(np.asarray(times)[:, None] - et[None, :]), axis=1)
     close = np.abs(et[j] - times) <= match_s
     labels[close] = [CLASSES.index(k) for k in kinds[j[close]]]
     return labels
