@@ -46,6 +46,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from courtnav.errors import UserError
+from courtnav.model_file import metadata_json, read_safetensors, write_safetensors
 
 FloatArray = NDArray[np.float64]
 
@@ -546,10 +547,6 @@ class BallEventModel:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model to ``path`` (safetensors), atomically."""
-        from safetensors.numpy import save
-
-        from courtnav.data.schema import atomic_write
-
         tensors = {"mean": self.mean, "std": self.std}
         for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             tensors[f"w{k}"], tensors[f"b{k}"] = w, b
@@ -560,48 +557,29 @@ class BallEventModel:
             "config": json.dumps(asdict(self.config)),
             "layers": str(len(self.weights)),
         }
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        blob = save({k: np.ascontiguousarray(v) for k, v in tensors.items()}, metadata=meta)
-        with atomic_write(path, "wb") as handle:
-            handle.write(blob)
-        return path
+        return write_safetensors(path, tensors, meta)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> BallEventModel:
         """Read a model written by :meth:`save`; a wrong or damaged file is a UserError."""
-        from safetensors import safe_open
-
-        path = Path(path)
-        if not path.is_file():
-            raise UserError(f"{path}: no such ball event model")
-        try:
-            with safe_open(str(path), framework="numpy") as f:
-                meta = f.metadata() or {}
-                tensors = {k: f.get_tensor(k) for k in f.keys()}
-        except Exception as exc:
-            raise UserError(f"{path}: not a ball event model ({exc})") from exc
-        if meta.get("format") != MODEL_FORMAT:
-            raise UserError(f"{path}: not a ball event model (format {meta.get('format')!r})")
-        if meta.get("version") != str(MODEL_VERSION):
-            raise UserError(
-                f"{path}: ball event model version {meta.get('version')}, "
-                f"this courtnav reads {MODEL_VERSION}"
-            )
-        if json.loads(meta.get("features", "[]")) != list(INPUTS):
+        what = "ball event model"
+        tensors, meta = read_safetensors(
+            path, what=what, format=MODEL_FORMAT, version=MODEL_VERSION
+        )
+        if metadata_json(path, meta, "features", what=what, default=[]) != list(INPUTS):
             raise UserError(f"{path}: made with other features; train it again")
+        config = metadata_json(path, meta, "config", what=what)
         try:
             n = int(meta["layers"])
-            config = BallEventConfig(**json.loads(meta["config"]))
             return cls(
                 tensors["mean"],
                 tensors["std"],
                 [tensors[f"w{k}"] for k in range(n)],
                 [tensors[f"b{k}"] for k in range(n)],
-                config,
+                BallEventConfig(**config),
             )
         except (KeyError, TypeError, ValueError) as exc:
-            raise UserError(f"{path}: damaged ball event model ({exc})") from exc
+            raise UserError(f"{path}: corrupt {what} ({exc})") from exc
 
 
 def read_action_track(path: str | os.PathLike) -> tuple[NDArray[np.int64], FloatArray, NDArray]:

@@ -74,6 +74,7 @@ from courtnav.geometry import (
     fit_homography,
     undistort,
 )
+from courtnav.model_file import load_weights, read_safetensors
 
 __all__ = [
     "CourtStage",
@@ -1593,15 +1594,13 @@ def load_keypoint_model(path: str | Path, threshold: float = 0.67) -> KeypointMo
         raise UserError(f"{file}: no such keypoint model file")
     if not (math.isfinite(threshold) and 0.0 < threshold < 1.0):
         raise ValueError(f"threshold must be in (0, 1), got {threshold}")
-    try:
-        if file.suffix == ".safetensors":
-            from safetensors.torch import load_file
-
-            state = load_file(str(file))
-        else:
+    if file.suffix == ".safetensors":
+        state, _ = read_safetensors(file, framework="pt", what="keypoint model")
+    else:
+        try:
             state = torch.load(str(file), map_location="cpu", weights_only=True)
-    except Exception as exc:  # any unreadable file is the user's to fix
-        raise UserError(f"{file}: cannot read keypoint model weights ({exc})") from exc
+        except Exception as exc:  # any unreadable file is the user's to fix
+            raise UserError(f"{file}: cannot read keypoint model weights ({exc})") from exc
     for key in ("state_dict", "model"):
         if isinstance(state, dict) and isinstance(state.get(key), dict):
             state = state[key]
@@ -1614,11 +1613,7 @@ def load_keypoint_model(path: str | Path, threshold: float = 0.67) -> KeypointMo
             f"{file}: not a TennisCourtDetector keypoint model (no 14/15-channel conv18 head)"
         )
     net = _build_keypoint_net(int(head.shape[0]))
-    try:
-        net.load_state_dict(state, strict=True)
-    except RuntimeError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else "mismatch"
-        raise UserError(f"{file}: weights do not fit the keypoint network: {first}") from exc
+    load_weights(file, net, state, what="keypoint network")
     return KeypointModel(net, str(file), threshold)
 
 

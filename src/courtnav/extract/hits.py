@@ -69,6 +69,7 @@ from courtnav.extract.hit_context import (
     candidate_peaks,
     context_features,
 )
+from courtnav.model_file import load_weights, metadata_json, read_safetensors, write_safetensors
 
 MODEL_FORMAT = "courtnav-hit-detector"
 MODEL_VERSION = 1
@@ -983,9 +984,6 @@ class HitDetector:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as safetensors, its configs and normalisation inside; returns path."""
-        from safetensors.torch import save_file
-
-        path = Path(path)
         tensors = {
             f"model.{k}": v.detach().contiguous() for k, v in self.model.state_dict().items()
         }
@@ -1007,44 +1005,24 @@ class HitDetector:
             "version": str(MODEL_VERSION),
             "config": json.dumps(config),
         }
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        save_file(tensors, str(tmp), metadata=metadata)
-        os.replace(tmp, path)
-        return path
+        return write_safetensors(path, tensors, metadata)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> HitDetector:
         """Read a model written by `save`; UserError naming the file for anything else."""
-        from safetensors import safe_open
-
-        path = Path(path)
-        if not path.is_file():
-            raise UserError(f"{path}: no such model file")
+        what = "courtnav hit detector"
+        tensors, metadata = read_safetensors(
+            path, framework="pt", what=what, format=MODEL_FORMAT, version=MODEL_VERSION
+        )
+        config = metadata_json(path, metadata, "config", what=what)
         try:
-            with safe_open(str(path), framework="pt") as f:
-                metadata = f.metadata() or {}
-                tensors = {k: f.get_tensor(k) for k in f.keys()}
-        except Exception as exc:  # safetensors raises its own error types for a bad header
-            raise UserError(f"{path}: not a safetensors file ({exc})") from exc
-        if metadata.get("format") != MODEL_FORMAT:
-            raise UserError(
-                f"{path}: not a courtnav hit detector (format {metadata.get('format')!r})"
-            )
-        if metadata.get("version") != str(MODEL_VERSION):
-            raise UserError(
-                f"{path}: hit detector version {metadata.get('version')!r}, "
-                f"expected {MODEL_VERSION}"
-            )
-        try:
-            config = json.loads(metadata["config"])
             features = _from_dict(HitFeatureConfig, config["features"])
             detection = _from_dict(HitDetectConfig, config["detection"])
             if list(config["hidden"]) != list(_HIDDEN):
                 raise ValueError(f"hidden layers {config['hidden']}, expected {list(_HIDDEN)}")
             model = HitMLP(features.dim, float(config["dropout"]))
             state = {k[len("model.") :]: v for k, v in tensors.items() if k.startswith("model.")}
-            model.load_state_dict(state, strict=True)
+            load_weights(path, model, state, what="hit detector network")
             if not all(torch.isfinite(v).all() for v in state.values()):
                 raise ValueError("non-finite weights")
             context = None
@@ -1066,10 +1044,8 @@ class HitDetector:
                 config.get("info", {}),
                 context,
             )
-        except (KeyError, TypeError, ValueError, RuntimeError, json.JSONDecodeError) as exc:
-            raise UserError(
-                f"{path}: corrupt hit detector ({exc.__class__.__name__}: {exc})"
-            ) from exc
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise UserError(f"{path}: corrupt {what} ({exc.__class__.__name__}: {exc})") from exc
 
     # -- inference -------------------------------------------------------------------------
 

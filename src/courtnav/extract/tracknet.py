@@ -45,6 +45,7 @@ from courtnav.extract.ball import (
     _check_positive,
     evaluate_ball,
 )
+from courtnav.model_file import load_weights, metadata_json, read_safetensors, write_safetensors
 
 FORMAT = "courtnav-tracknet"
 PUBLIC_WIDTHS = (64, 128, 256, 512)
@@ -242,22 +243,16 @@ class TrackNetModel:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write safetensors weights with the config (and training info) as metadata."""
-        from safetensors.torch import save_file
-
         path = Path(path)
         if path.is_dir():
             raise UserError(f"{path}: is a directory; give a model file path")
-        path.parent.mkdir(parents=True, exist_ok=True)
         tensors = {k: v.detach().contiguous().clone() for k, v in self.net.state_dict().items()}
         metadata = {
             "format": FORMAT,
             "config": json.dumps(self.config.to_dict()),
             "info": json.dumps(self.info, default=_jsonable),
         }
-        tmp = path.with_name(path.name + ".tmp")
-        save_file(tensors, str(tmp), metadata=metadata)
-        os.replace(tmp, path)
-        return path
+        return write_safetensors(path, tensors, metadata)
 
 
 def _jsonable(value):
@@ -329,23 +324,15 @@ def load_ball_model(path: str | os.PathLike) -> TrackNetModel:
 
 
 def _load_safetensors(path: Path) -> TrackNetModel:
-    from safetensors import safe_open
-
+    what = "courtnav TrackNet model"
+    tensors, metadata = read_safetensors(path, framework="pt", what=what, format=FORMAT)
     try:
-        with safe_open(str(path), framework="pt") as f:
-            metadata = f.metadata() or {}
-            tensors = {k: f.get_tensor(k) for k in f.keys()}
-    except Exception as exc:  # safetensors raises its own error types for a bad header
-        raise UserError(f"{path}: not a safetensors file ({exc})") from exc
-    if metadata.get("format") != FORMAT:
-        raise UserError(f"{path}: a safetensors file but not a courtnav TrackNet model")
-    try:
-        config = TrackNetConfig.from_dict(json.loads(metadata["config"]))
-        info = json.loads(metadata.get("info", "{}"))
+        config = TrackNetConfig.from_dict(metadata_json(path, metadata, "config", what=what))
     except (KeyError, ValueError, TypeError) as exc:
         raise UserError(f"{path}: bad TrackNet config in the metadata ({exc})") from exc
+    info = metadata_json(path, metadata, "info", what=what, default={})
     net = BallTrackerNet(config.widths, config.out_channels)
-    _load_state(net, tensors, path)
+    load_weights(path, net, tensors, what="TrackNet network")
     return TrackNetModel(config, net, info)
 
 
@@ -382,28 +369,8 @@ def load_public_tracknet(path: str | os.PathLike, threshold: float = 0.5) -> Tra
     except ValueError as exc:
         raise UserError(f"{path}: unsupported TrackNet shape ({exc})") from exc
     net = BallTrackerNet(widths, out_channels)
-    _load_state(net, state, path)
+    load_weights(path, net, state, what="TrackNet network")
     return TrackNetModel(config, net, {"source": str(path), "layout": "yastrebksv/TrackNet"})
-
-
-def _load_state(net: nn.Module, state: dict[str, torch.Tensor], path: Path) -> None:
-    expected = {k: tuple(v.shape) for k, v in net.state_dict().items()}
-    missing = sorted(set(expected) - set(state))
-    unexpected = sorted(set(state) - set(expected))
-    if missing or unexpected:
-        raise UserError(
-            f"{path}: not a TrackNet state dict (missing {missing[:4]}, "
-            f"unexpected {unexpected[:4]})"
-        )
-    wrong = [k for k in expected if tuple(state[k].shape) != expected[k]]
-    if wrong:
-        k = wrong[0]
-        raise UserError(
-            f"{path}: tensor {k} has shape {tuple(state[k].shape)}, expected {expected[k]}"
-        )
-    net.load_state_dict(
-        {k: v.to(torch.float32) if v.is_floating_point() else v for k, v in state.items()}
-    )
 
 
 # --- the pipeline detector ---------------------------------------------------------------------

@@ -57,8 +57,10 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from courtnav import __version__
+from courtnav.data.schema import atomic_write_json
 from courtnav.data.windows import WindowConfig, WindowNormalizer, WindowSet
 from courtnav.errors import UserError
+from courtnav.model_file import load_weights, read_safetensors, write_safetensors
 from courtnav.policy.train import Batch, TrainConfig, TrainLog, TrainProgress, run_training
 
 __all__ = [
@@ -401,28 +403,14 @@ class Policy(ABC):
 
         Each file is written beside its final name and moved into place when complete.
         """
-        from safetensors.torch import save_file
-
         meta = _json_ready("policy metadata", self.metadata())
         root = Path(path)
         if root.exists() and not root.is_dir():
             raise UserError(f"{root}: exists and is not a directory")
         root.mkdir(parents=True, exist_ok=True)
         state = {k: v.detach().to("cpu").contiguous() for k, v in self.net.state_dict().items()}
-        weights = root / WEIGHTS_FILE
-        tmp = root / f".{WEIGHTS_FILE}.tmp-{os.getpid()}"
-        try:
-            save_file(state, str(tmp), metadata={"format": FORMAT, "kind": self.kind})
-            os.replace(tmp, weights)
-        finally:
-            tmp.unlink(missing_ok=True)
-        config = root / CONFIG_FILE
-        tmp = root / f".{CONFIG_FILE}.tmp-{os.getpid()}"
-        try:
-            tmp.write_text(json.dumps(meta, indent=2) + "\n")
-            os.replace(tmp, config)
-        finally:
-            tmp.unlink(missing_ok=True)
+        write_safetensors(root / WEIGHTS_FILE, state, {"format": FORMAT, "kind": self.kind})
+        atomic_write_json(root / CONFIG_FILE, meta)
         return root
 
     @classmethod
@@ -520,8 +508,6 @@ def load_policy(path: str | os.PathLike[str], device: str | None = None) -> Poli
 
     UserError naming the file for anything that is not a courtnav policy of this format.
     """
-    from safetensors import safe_open
-
     config_path = _config_path(Path(path))
     root = config_path.parent
     if not config_path.is_file():
@@ -556,18 +542,8 @@ def load_policy(path: str | os.PathLike[str], device: str | None = None) -> Poli
         raise UserError(f"{config_path}: bad {config.kind} params ({exc})") from exc
 
     weights = root / WEIGHTS_FILE
-    if not weights.is_file():
-        raise UserError(f"{weights}: missing")
-    try:
-        with safe_open(str(weights), framework="pt") as handle:
-            state = {k: handle.get_tensor(k) for k in handle.keys()}
-    except Exception as exc:  # safetensors raises its own error types for a bad header
-        raise UserError(f"{weights}: not a safetensors file ({exc})") from exc
-    try:
-        policy.net.load_state_dict(state, strict=True)
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "mismatch"
-        raise UserError(f"{weights}: does not fit the {config.kind} network ({first})") from exc
+    state, _ = read_safetensors(weights, framework="pt", what="courtnav policy's weights")
+    load_weights(weights, policy.net, state, what=f"{config.kind} network")
     policy.net.to(device or "cpu")
     policy.net.eval()
     policy.normalizer, policy.fps, policy.canonical_P = normalizer, fps, canonical_P
