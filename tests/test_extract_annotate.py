@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.signal import correlate
 from typer.testing import CliRunner
 
 from courtnav.cli.main import app, main
@@ -40,7 +41,7 @@ from courtnav.extract.annotate import (
     project_ground,
     write_annotated_video,
 )
-from courtnav.extract.media import iter_frames, probe
+from courtnav.extract.media import iter_frames, probe, read_audio
 from courtnav.geometry import KEYPOINTS, broadcast_camera
 from courtnav.synth.writer import MatchSpec, write_match
 
@@ -320,6 +321,7 @@ def test_written_video_has_every_frame_at_the_input_rate(tmp_path, fps, size, su
     assert result.annotated == 10 and ticks[-1] == 12
     assert len(result.pngs) == 2 and all(p.is_file() for p in result.pngs)
     assert list(tmp_path.glob("sub/.*")) == []  # the temporary file is gone
+    assert not info.has_audio and result.audio is None  # a silent source, a silent video
     if size == (W, H):
         frames = [f for _, _, f in iter_frames(out)]
         kp = camera().project(np.array([[0.0, -6.40, 0.0]]))[0]  # near T
@@ -335,6 +337,128 @@ def test_png_frames_are_matchplay(tmp_path):
     )
     frames = [int(p.stem.split("_")[-1]) for p in result.pngs]
     assert len(frames) == 3 and all(f % 2 == 0 for f in frames)  # matchplay: even frames
+
+
+TONE_HZ = 440.0
+SOUND_RATE = 44100
+
+
+def sound(seconds: float, rate: int = SOUND_RATE) -> np.ndarray:
+    """A tone with seeded noise bursts every 0.25 s: the tone to find by FFT, the bursts (more
+    power than the tone) to line the copy up with the source by cross-correlation, which a
+    tone alone would match at any whole number of its periods."""
+    t = np.arange(int(round(seconds * rate))) / rate
+    x = 0.3 * np.sin(2 * np.pi * TONE_HZ * t)
+    burst = (t % 0.25) < 0.06
+    x[burst] += 0.5 * np.random.default_rng(0).standard_normal(int(burst.sum()))
+    return x.astype(np.float32)
+
+
+def make_sound_video(
+    path,
+    acodec: str,
+    frames: int = 25,
+    audio_s: float = 1.0,
+    video_start: int = 0,
+    fps: int = 25,
+) -> None:
+    """A 160x90 H.264 video of ``frames`` frames, the first shown ``video_start`` frames in,
+    with ``audio_s`` of :func:`sound` in ``acodec`` from time 0."""
+    with av.open(str(path), "w") as container:
+        video = container.add_stream("libx264", rate=Fraction(fps))
+        video.width, video.height, video.pix_fmt = 160, 90, "yuv420p"
+        audio = container.add_stream(acodec, rate=SOUND_RATE, layout="stereo")
+        x = sound(audio_s)
+        step = audio.frame_size or 1024
+        for pos in range(0, len(x), step):
+            block = np.tile(x[pos : pos + step], (2, 1))
+            if audio.format.name == "s16":  # interleaved 16-bit
+                block = (block.T.reshape(1, -1) * 32767).astype(np.int16)
+            elif audio.format.name == "s32":
+                block = (block.T.reshape(1, -1) * 2**31).astype(np.int32)
+            frame = av.AudioFrame.from_ndarray(block, format=audio.format.name, layout="stereo")
+            frame.sample_rate, frame.pts = SOUND_RATE, pos
+            frame.time_base = Fraction(1, SOUND_RATE)
+            container.mux(audio.encode(frame))
+        container.mux(audio.encode(None))
+        for i in range(frames):
+            img = np.full((90, 160, 3), GREY, np.uint8)
+            img[20:40, 10 + 5 * i : 30 + 5 * i] = 250
+            frame = av.VideoFrame.from_ndarray(img, format="bgr24")
+            frame.pts = video_start + i
+            container.mux(video.encode(frame))
+        container.mux(video.encode(None))
+
+
+def sound_from_first_frame(path) -> np.ndarray:
+    """The decoded sound of ``path`` (mono, 44.1 kHz) from where its first frame is shown."""
+    x, _ = read_audio(path, SOUND_RATE)
+    _, t0, _ = next(iter_frames(path))
+    return x[int(round(t0 * SOUND_RATE)) :]
+
+
+def lag_s(reference: np.ndarray, x: np.ndarray, within_s: float = 0.05) -> tuple[float, float]:
+    """How late ``x`` is against ``reference`` (seconds, within +-``within_s``) and the
+    normalised correlation there."""
+    n = min(len(reference), len(x))
+    a, b = reference[:n].astype(float), x[:n].astype(float)
+    k = int(within_s * SOUND_RATE)
+    c = correlate(b, a, mode="full")[n - 1 - k : n + k]
+    best = int(np.argmax(c))
+    return (best - k) / SOUND_RATE, float(c[best] / np.sqrt((a @ a) * (b @ b)))
+
+
+def tone_hz(x: np.ndarray) -> float:
+    spectrum = np.abs(np.fft.rfft(x * np.hanning(len(x))))
+    return float(np.fft.rfftfreq(len(x), 1 / SOUND_RATE)[np.argmax(spectrum)])
+
+
+@pytest.mark.parametrize(
+    ("acodec", "source", "suffix", "mode"),
+    [
+        ("aac", "in.mp4", ".mp4", "copy"),
+        ("aac", "in.mp4", ".mkv", "copy"),
+        ("aac", "in.mp4", ".mov", "copy"),
+        ("pcm_s16le", "in.mkv", ".mp4", "aac"),  # MP4 takes no unordered 2-channel PCM
+        ("flac", "in.mkv", ".mov", "aac"),  # MOV takes no FLAC
+        ("flac", "in.mkv", ".mp4", "copy"),
+    ],
+)
+def test_annotated_video_keeps_the_sound_in_sync(tmp_path, acodec, source, suffix, mode):
+    video = tmp_path / source
+    make_sound_video(video, acodec)
+    out = tmp_path / f"annotated{suffix}"
+    ticks = []
+    result = write_annotated_video(
+        video, video_tracks(25, range(25)), out, progress=lambda d, t: ticks.append((d, t))
+    )
+    assert result.audio == mode and probe(out).has_audio
+    assert ticks == [(i, 25) for i in range(1, 26)]
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    got, want = sound_from_first_frame(out), sound_from_first_frame(video)
+    # As long as the frames, within a frame (FLAC's packets of 4096 samples excepted: whole
+    # packets go in, so their end is within half a packet, 46 ms).
+    slack = 2048 / SOUND_RATE if acodec == "flac" and mode == "copy" else 1 / 25
+    assert abs(len(got) / SOUND_RATE - result.frames / 25) <= slack
+    lag, corr = lag_s(want, got)
+    assert abs(lag) <= 0.001 and corr > (0.95 if result.audio == "copy" else 0.8)
+    assert tone_hz(got) == pytest.approx(TONE_HZ, abs=2.0)
+
+
+@pytest.mark.parametrize(("acodec", "suffix"), [("aac", ".mp4"), ("pcm_s16le", ".mp4")])
+def test_sound_covers_only_the_frames_span(tmp_path, acodec, suffix):
+    """A source whose sound starts 0.2 s before its first frame and runs 0.6 s past its last:
+    the annotated video's sound starts and ends with its frames, still in sync."""
+    video = tmp_path / ("in.mp4" if acodec == "aac" else "in.mkv")
+    make_sound_video(video, acodec, frames=20, audio_s=1.6, video_start=5)
+    assert next(iter_frames(video))[1] == pytest.approx(0.2, abs=1e-3)
+    out = tmp_path / f"annotated{suffix}"
+    result = write_annotated_video(video, video_tracks(20, range(20)), out)
+    assert result.frames == 20 and next(iter_frames(out))[1] == pytest.approx(0.0, abs=1e-3)
+    got, want = sound_from_first_frame(out), sound_from_first_frame(video)
+    assert abs(len(got) / SOUND_RATE - 20 / 25) <= 1 / 25
+    lag, corr = lag_s(want, got)
+    assert abs(lag) <= 0.001 and corr > (0.95 if result.audio == "copy" else 0.8)
 
 
 def test_bad_paths_are_user_errors(tmp_path):
@@ -395,6 +519,7 @@ def test_cli_extract_annotate_end_to_end(matches, tmp_path):
     info = probe(out)
     assert entry["path"] == str(out) and entry["frames"] == len(truth) == info.n_frames
     assert (info.width, info.height, info.fps) == (W, H, 25.0)
+    assert info.has_audio and entry["audio"] == "copy"  # the match's AAC, as it was
     assert (
         len(entry["pngs"]) == 2
         and len(list((tmp_path / "ann" / "video_frames").glob("*.png"))) == 2

@@ -57,7 +57,8 @@ def extract(
         "--annotate",
         metavar="OUT.mp4",
         help="Also write an annotated video (.mp4/.mkv/.mov) of each video after extraction: "
-        "court model, ball and trail, near player, hits, matchplay, episode, court map. With "
+        "court model, ball and trail, near player, hits, matchplay, episode, court map, with "
+        "the video's sound. With "
         "several VIDEOs, one file each: OUT stem + '_' + video id (e.g. ann_match.mp4).",
     ),
     annotate_frames: int = typer.Option(

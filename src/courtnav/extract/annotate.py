@@ -14,19 +14,22 @@ through ``H`` and then through the lens (:func:`courtnav.geometry.distort`) onto
 and a pixel comes back to the court through the inverse lens then ``H^-1``.
 
 :func:`write_annotated_video` decodes a video a second time and writes every frame, annotated
-where the tracks have a row for it, as H.264 at the input's frame rate (to a temporary file
-renamed into place when complete), optionally with a few annotated PNG frames.
+where the tracks have a row for it, as H.264 at the input's frame rate with the input's sound
+in sync (its packets copied where the container takes the codec, else re-encoded as AAC), to a
+temporary file renamed into place when complete, optionally with a few annotated PNG frames.
 :func:`annotate_dataset` does that for the videos of a dataset written by ``courtnav extract``.
 """
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import islice
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -37,7 +40,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from courtnav.errors import UserError
-from courtnav.extract.media import iter_frames, probe
+from courtnav.extract.media import iter_frames, probe, time_origin
 from courtnav.geometry import COURT_LINES, KEYPOINTS, NET_POST_X, RUNOFF, distort, undistort
 
 __all__ = [
@@ -655,7 +658,8 @@ def frames_dir(out: Path) -> Path:
 @dataclass(frozen=True)
 class AnnotatedVideo:
     """One written video: ``frames`` decoded and written, ``annotated`` of them with a track
-    row, its ``fps`` and size, and the PNG frames written."""
+    row, its ``fps`` and size, the PNG frames written, and how the source's ``audio`` went
+    into it: "copy" (its packets as they are), "aac" (re-encoded) or None (no sound)."""
 
     video_id: str
     path: Path
@@ -665,6 +669,7 @@ class AnnotatedVideo:
     width: int
     height: int
     pngs: tuple[Path, ...]
+    audio: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -675,6 +680,7 @@ class AnnotatedVideo:
             "fps": self.fps,
             "size": [self.width, self.height],
             "pngs": [str(p) for p in self.pngs],
+            "audio": self.audio,
         }
 
 
@@ -713,6 +719,206 @@ def _write_png(path: Path, image: np.ndarray) -> None:
         tmp.unlink(missing_ok=True)
 
 
+# --- the sound -------------------------------------------------------------------------------
+
+# The sample rates FFmpeg's AAC encoder takes; a source at another rate is resampled to 48 kHz.
+_AAC_RATES = (96000, 88200, 64000, 48000, 44100, 32000, 24000, 22050, 16000, 12000, 11025, 8000)
+_AAC_FRAME = 1024  # samples per AAC frame
+
+
+class _Sound:
+    """The source's first audio stream carried into the annotated video, over its frames' span.
+
+    ``mode`` "copy" muxes the source's packets as they are (retimed); "aac" decodes them and
+    encodes AAC. Times are on the output's clock: 0 is where the first frame is shown, which
+    sits ``zero`` seconds after the start of the source's container (its ``iter_frames`` time).
+    :meth:`feed` is called as the frames are written, so sound and picture interleave in the
+    file instead of the muxer holding every frame until the sound comes.
+    """
+
+    def __init__(
+        self, source: av.container.InputContainer, out: av.container.OutputContainer, mode: str
+    ):
+        self.mode = mode
+        self._in = source.streams.audio[0]
+        self._origin = time_origin(source)
+        # The demuxer ends with an empty packet (no dts) that drains the decoder.
+        self._packets = source.demux(self._in)
+        self._zero: float | None = None
+        if mode == "copy":
+            self.stream = out.add_stream_from_template(self._in)
+            self._pending: av.Packet | None = None
+            self._preroll: av.Packet | None = None
+        else:
+            rate = int(self._in.codec_context.sample_rate)
+            rate = rate if rate in _AAC_RATES else 48000
+            # Mono stays mono; anything else is mixed to stereo, which every player takes.
+            layout = "mono" if self._in.codec_context.layout.nb_channels == 1 else "stereo"
+            self.stream = out.add_stream("aac", rate=rate, layout=layout)
+            self._rate = rate
+            self._resampler = av.AudioResampler(format="fltp", layout=layout, rate=rate)
+            self._buffer = np.zeros((1 if layout == "mono" else 2, 0), np.float32)
+            self._next = 0  # the output sample index of self._buffer[:, 0]
+            self._started = False
+            self._drained = False
+            self._layout = layout
+
+    def feed(self, out: av.container.OutputContainer, zero: float, until: float) -> None:
+        """Mux the sound up to ``until`` seconds of the output (the end of the frames written
+        so far); ``zero`` is the first frame's time in the source."""
+        self._zero = zero
+        if self.mode == "copy":
+            self._copy(out, until)
+        else:
+            self._encode(out, until)
+
+    def close(self, out: av.container.OutputContainer, end: float) -> None:
+        """Mux the sound up to ``end``, the last frame's end, and drop what follows it."""
+        if self._zero is None:
+            return  # no frame was written
+        if self.mode == "copy":
+            self._copy(out, end)
+            return
+        # Decoders play a short last AAC frame's padding too, so the sound ends on the frame
+        # boundary nearest ``end``: within half a frame (12 ms at 44.1 kHz) of it, as a copy.
+        upto = int(round(end * self._rate / _AAC_FRAME)) * _AAC_FRAME
+        self._encode(out, upto / self._rate)
+        self._emit(out, self._buffer[:, : max(upto - self._next, 0)])
+        out.mux(self.stream.encode(None))
+
+    def _copy(self, out: av.container.OutputContainer, until: float) -> None:
+        # Packets go whole: one goes in when its middle is inside the span, so the sound's
+        # ends are within half a packet (about 12 ms of AAC) of the frames'. The last packet
+        # before the span goes too, timed before 0: a decoder needs it to prime (AAC's first
+        # packet is all priming). MP4 and MOV keep it from being heard with an edit list;
+        # Matroska, which has none, delays every stream by it instead, so sync still holds.
+        while True:
+            packet = self._pending or next(self._packets, None)
+            self._pending = None
+            if packet is None:
+                return
+            if packet.dts is None:
+                continue
+            tb = packet.time_base
+            start = float((packet.pts if packet.pts is not None else packet.dts) * tb)
+            start -= self._origin + self._zero
+            middle = start + float((packet.duration or 0) * tb) / 2
+            if middle >= until:
+                self._pending = packet
+                return
+            if middle < 0:
+                self._preroll = packet
+                continue
+            for p in (self._preroll, packet):
+                if p is not None:
+                    self._retime(p)
+                    p.stream = self.stream
+                    out.mux(p)
+            self._preroll = None
+
+    def _retime(self, packet: av.Packet) -> None:
+        shift = int(round((self._origin + self._zero) / packet.time_base))
+        if packet.pts is not None:
+            packet.pts -= shift
+        packet.dts -= shift
+
+    def _encode(self, out: av.container.OutputContainer, until: float) -> None:
+        upto = int(round(until * self._rate))
+        while self._next + self._buffer.shape[1] < upto and not self._drained:
+            packet = next(self._packets, None)
+            if packet is None:
+                self._drained = True
+                frames = self._resampler.resample(None)  # what resampling holds back
+            else:
+                frames = [f for decoded in packet.decode() for f in self._resample(decoded)]
+            for f in frames:
+                self._buffer = np.concatenate([self._buffer, f.to_ndarray()], axis=1)
+            self._trim_front()
+        whole = (min(upto, self._next + self._buffer.shape[1]) - self._next) // _AAC_FRAME
+        self._emit(out, self._buffer[:, : whole * _AAC_FRAME])
+
+    def _resample(self, frame: av.AudioFrame) -> list[av.AudioFrame]:
+        if not self._started:
+            # The sound may start before the first frame (cut off) or after it (silence in
+            # front), as read_audio lines it up.
+            self._started = True
+            t = float(frame.time) - self._origin if frame.time is not None else 0.0
+            self._next = int(round((t - self._zero) * self._rate))
+            if self._next > 0:
+                self._buffer = np.zeros((self._buffer.shape[0], self._next), np.float32)
+                self._next = 0
+        return self._resampler.resample(frame)
+
+    def _trim_front(self) -> None:
+        """Drop the buffered samples before the output's time 0."""
+        if self._next < 0:
+            drop = min(-self._next, self._buffer.shape[1])
+            self._buffer, self._next = self._buffer[:, drop:], self._next + drop
+
+    def _emit(self, out: av.container.OutputContainer, block: np.ndarray) -> None:
+        """Encode ``block`` (C, N), the samples from self._next on, and drop it from the buffer."""
+        for i in range(0, block.shape[1], _AAC_FRAME):
+            chunk = np.ascontiguousarray(block[:, i : i + _AAC_FRAME])
+            frame = av.AudioFrame.from_ndarray(chunk, format="fltp", layout=self._layout)
+            frame.sample_rate, frame.pts = self._rate, self._next + i
+            frame.time_base = Fraction(1, self._rate)
+            out.mux(self.stream.encode(frame))
+        self._buffer = self._buffer[:, block.shape[1] :]
+        self._next += block.shape[1]
+
+
+# The containers of VIDEO_SUFFIXES by FFmpeg name, for a trial mux into memory.
+_FORMATS = {".mp4": "mp4", ".mkv": "matroska", ".mov": "mov"}
+_TRIAL_PACKETS = 8
+
+
+def _copies_sound(video: Path, suffix: str) -> bool:
+    """Whether the container of ``suffix`` takes the sound of ``video`` as it is.
+
+    Tried by muxing its first packets into memory, header to trailer: FFmpeg's list of the
+    codecs a container takes is not the whole story (FLAC passes it for MOV and fails at the
+    header, PCM without a channel order passes it for MP4 and fails at the trailer), and a
+    failure found only when the annotated video is finished would waste its encoding.
+    """
+    with av.open(str(video)) as source:
+        stream = source.streams.audio[0]
+        packets = (p for p in source.demux(stream) if p.dts is not None)
+        try:
+            with av.open(io.BytesIO(), "w", format=_FORMATS[suffix.lower()]) as trial:
+                out = trial.add_stream_from_template(stream)
+                trial.start_encoding()
+                for packet in islice(packets, _TRIAL_PACKETS):
+                    packet.stream = out
+                    trial.mux(packet)
+        except (av.error.FFmpegError, ValueError):
+            return False
+    return True
+
+
+def _open_output(
+    tmp: Path,
+    rate: Fraction,
+    size: tuple[int, int],
+    config: AnnotateConfig,
+    source: av.container.InputContainer | None,
+    mode: str | None,
+) -> tuple[av.container.OutputContainer, av.VideoStream, _Sound | None]:
+    """The output container, its header written, with its H.264 stream and (``mode`` "copy"
+    or "aac") the sound of ``source``."""
+    container = av.open(str(tmp), "w")
+    try:
+        stream = container.add_stream("libx264", rate=rate)
+        stream.width, stream.height = size
+        stream.pix_fmt = "yuv420p"
+        stream.options = {"preset": config.preset, "crf": str(config.crf)}
+        sound = _Sound(source, container, mode) if mode is not None else None
+        container.start_encoding()
+    except BaseException:
+        container.close()
+        raise
+    return container, stream, sound
+
+
 def write_annotated_video(
     video: Path,
     tracks: pd.DataFrame,
@@ -731,7 +937,11 @@ def write_annotated_video(
     one); ``episodes`` (optional) labels the frames inside each episode. Every decoded frame is
     written, frames without a track row unannotated. H.264 (yuv420p; an odd frame size is
     padded by one black row or column) at the input's frame rate, into a temporary file beside
-    ``out`` that replaces it when complete. ``png_frames`` evenly spaced matchplay frames also
+    ``out`` that replaces it when complete. The first audio stream of ``video``, if it has one,
+    goes along over the frames' span (starting with the first frame, ending within a frame of
+    the last one's end), its packets copied where the container of ``out`` takes the codec,
+    else re-encoded as AAC (``AnnotatedVideo.audio`` says which); a silent video gives a
+    silent one. ``png_frames`` evenly spaced matchplay frames also
     go, annotated, to ``png_dir`` (default :func:`frames_dir` of ``out``) as
     ``<video_id>_<frame>.png``. ``progress(done, total)`` is called as frames are written.
     UserError for an unreadable video or an unwritable ``out``.
@@ -767,13 +977,20 @@ def write_annotated_video(
     width, height = info.width + info.width % 2, info.height + info.height % 2
     rate = Fraction(info.fps).limit_denominator(1001)
     tmp = out.with_name(f".{out.stem}.tmp-{os.getpid()}{out.suffix}")
-    written, annotated, pngs = 0, 0, []
+    written, annotated, pngs, zero = 0, 0, [], 0.0
+    source = None
     try:
-        with av.open(str(tmp), "w") as container:
-            stream = container.add_stream("libx264", rate=rate)
-            stream.width, stream.height, stream.pix_fmt = width, height, "yuv420p"
-            stream.options = {"preset": config.preset, "crf": str(config.crf)}
-            for index, _t, bgr in iter_frames(video):
+        # The sound comes from a second reading of the file, packet by packet alongside
+        # the frames, so that neither is held in memory.
+        mode = None
+        if info.has_audio:
+            mode = "copy" if _copies_sound(video, out.suffix) else "aac"
+            source = av.open(str(video))
+        container, stream, sound = _open_output(tmp, rate, (width, height), config, source, mode)
+        with container:
+            for index, t, bgr in iter_frames(video):
+                if written == 0:
+                    zero = t  # the output's time 0: where the source shows its first frame
                 row = rows.get(index)
                 if row is not None:
                     bgr = annotate_frame(np.ascontiguousarray(bgr), row, annotators)
@@ -791,17 +1008,31 @@ def write_annotated_video(
                 for packet in stream.encode(frame):
                     container.mux(packet)
                 written += 1
+                if sound is not None:
+                    sound.feed(container, zero, float(written / rate))
                 if progress is not None:
                     progress(written, max(info.n_frames, written))
             for packet in stream.encode():
                 container.mux(packet)
+            if sound is not None:
+                sound.close(container, float(written / rate))
         os.replace(tmp, out)
     except (OSError, av.error.FFmpegError) as exc:
         raise UserError(f"{out}: cannot write the annotated video ({exc})") from exc
     finally:
+        if source is not None:
+            source.close()
         tmp.unlink(missing_ok=True)
     return AnnotatedVideo(
-        video_id, out, written, annotated, float(rate), width, height, tuple(pngs)
+        video_id,
+        out,
+        written,
+        annotated,
+        float(rate),
+        width,
+        height,
+        tuple(pngs),
+        sound.mode if sound is not None else None,
     )
 
 

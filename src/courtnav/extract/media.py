@@ -75,7 +75,7 @@ def _open(path: Path) -> Iterator[av.container.InputContainer]:
         container.close()
 
 
-def _origin(container) -> float:
+def time_origin(container) -> float:
     """Time zero of the container in seconds: the earliest stream start."""
     if container.start_time is not None:
         return container.start_time / av.time_base
@@ -193,7 +193,7 @@ def iter_frames(path: str | os.PathLike, step: int = 1) -> Iterator[tuple[int, f
         stream = _video_stream(container, p)
         stream.thread_type = "AUTO"
         fps = _fps(stream)
-        origin = _origin(container)
+        origin = time_origin(container)
         expected = int(stream.frames or 0)
         index = -1
         for index, frame in enumerate(container.decode(stream)):
@@ -230,7 +230,7 @@ def read_audio(
             raise NoAudioError(f"{p}: has no audio track")
         stream = container.streams.audio[0]
         native = int(stream.codec_context.sample_rate)
-        origin = _origin(container)
+        origin = time_origin(container)
         expected_s = (
             float(stream.duration * stream.time_base) if stream.duration is not None else None
         )
