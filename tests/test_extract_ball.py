@@ -219,10 +219,9 @@ def test_classic_tracker_follows_the_ball():
     vis = tracks["ball_visible"].to_numpy(bool)
     tvis = np.isfinite(truth).all(axis=1)
     scores = evaluate_ball(np.nan_to_num(uv), vis, np.nan_to_num(truth), tvis, tol_px=2.0)
-    # The first frames have too few earlier frames to compare with (warm-up); the gaps they
-    # leave at the start of the track are then filled back along the fit only when short.
+    # The first frames, compared with the frames after them, count too (0.85 without that).
     assert scores["precision"] >= 0.95
-    assert scores["recall"] >= 0.85
+    assert scores["recall"] >= 0.97
     assert scores["median_error_px"] < 0.8
 
 
@@ -291,6 +290,62 @@ def test_scene_cut_resets_the_detector():
     assert cut.status == "cut" and len(cut.cands) == 0
     assert det.detect(frames[10]).status == "cut"  # back from white: another cut
     assert det.detect(frames[11]).status == "warmup"
+
+
+@pytest.mark.parametrize("repeat_every", [0, 4])
+def test_warmup_frames_get_candidates_once_frames_follow(repeat_every):
+    frames, truth = toy_video(16, repeat_every=repeat_every)
+    det = ClassicDetector()
+    warm = []
+    for k, f in enumerate(frames):
+        res = det.detect(f)
+        if res.status in ("warmup", "cut"):
+            warm.append(k)
+            assert det.take_warmup() is None
+        elif res.status == "ok":
+            break
+    late = det.take_warmup()
+    assert det.take_warmup() is None  # once per shot
+    assert late is not None and len(late) == len(warm) == det.config.max_gap
+    for k, cands in zip(warm, late, strict=True):
+        # The ball leads among the first frame's candidates, as it does in later frames.
+        d = np.hypot(*(cands[:, :2] - truth[k]).T)
+        assert d.min() < 1.0, (k, cands[:3])
+        assert d[0] < 1.0
+
+
+def test_tracker_finds_the_ball_from_the_first_frame_of_a_shot():
+    frames, truth = toy_video(30)
+    white = np.full_like(frames[0], 255)
+    # A cut to white and back in the middle: each shot's first frames count again.
+    video = [*frames[:12], white, *frames[12:]]
+    true = np.vstack([truth[:12], [np.nan, np.nan], truth[12:]])
+    tracks = run_tracker(video)
+    uv = tracks[["ball_u", "ball_v"]].to_numpy()
+    vis = tracks["ball_visible"].to_numpy(bool)
+    near = vis & (np.nan_to_num(np.hypot(*(uv - true).T), nan=99.0) < 1.5)
+    assert near[:3].all()  # the video's first frames
+    assert near[13:16].all()  # the first frames after the cut
+    scores = evaluate_ball(
+        np.nan_to_num(uv), vis, np.nan_to_num(true), np.isfinite(true).all(axis=1), tol_px=2.0
+    )
+    assert scores["recall"] >= 0.95 and scores["precision"] >= 0.95
+
+
+def test_a_detector_without_warmup_candidates_leaves_the_first_frames_empty():
+    class PastOnly:
+        def __init__(self):
+            self.inner = ClassicDetector()
+
+        def detect(self, bgr):
+            return self.inner.detect(bgr)
+
+        def reset(self):
+            self.inner.reset()
+
+    frames, _ = toy_video(20)
+    tracks = run_tracker(frames, BallTracker(detector=PastOnly()))
+    assert not tracks["ball_visible"].to_numpy(bool)[:3].any()
 
 
 def test_a_cheaply_coded_repeat_counts_as_a_duplicate():

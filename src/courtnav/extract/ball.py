@@ -53,14 +53,18 @@ detector's own again after them, for the trajectory stage's hole search to take 
 
 Repeated frames (frame-rate conversion repeats every 6th frame in most real clips) are found
 by their near-zero change and get the previous frame's ball; scene cuts reset the history and
-break tracklets. Pixels are of the frame as decoded (distorted), origin at the centre of the
-top-left pixel. Pixel sizes in the configs are for a 1280 px wide frame and scale with it.
+break tracklets. A shot's first frames have too few earlier frames to compare with; once
+enough frames follow, each is compared with the frames after it instead (``take_warmup``),
+so a ball served or returned just after a cut is found from the shot's first frame. Pixels
+are of the frame as decoded (distorted), origin at the centre of the top-left pixel. Pixel
+sizes in the configs are for a 1280 px wide frame and scale with it.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -558,6 +562,9 @@ class ClassicDetector:
         self._size: tuple[int, int] | None = None
         # Changed-pixel counts of the latest distinct frames, the scale a repeat is judged by.
         self._changed: deque[int] = deque(maxlen=25)
+        # Candidates of the shot's first frames, found once enough frames follow them.
+        self._warmup: list[FloatArray] | None = None
+        self._warming = True
 
     def _small(self, grey: NDArray[np.uint8]) -> NDArray[np.uint8]:
         h, w = grey.shape[:2]
@@ -605,12 +612,26 @@ class ClassicDetector:
         if len(self._hist) < cfg.max_gap:
             self._push(small, bgr, grey)
             return FrameCandidates(np.zeros((0, N_CAND)), "warmup", self._camera(bgr))
+        if self._warming:
+            # The first "ok" frame of the shot: its first frames can now be compared with
+            # the frames after them (a ball served or returned just after a cut is no
+            # less there for being early).
+            self._warming = False
+            self._warmup = self._warmup_candidates(small, bgr)
         change = self._change(small)
         # The colour test compares with the frame two back, where the ball was elsewhere.
         background = self._hist[-min(2, len(self._hist))][4]
         self._push(small, bgr, grey)
         cands = self._candidates(change, bgr, background)
         return FrameCandidates(cands, "ok", self._camera(bgr))
+
+    def take_warmup(self) -> list[FloatArray] | None:
+        """Once per shot, just after :meth:`detect` first returns "ok": the candidates
+        ``(K, N_CAND)`` of each of the shot's first distinct frames (those it returned as
+        "warmup" or "cut", in order), found by comparing each with the frames after it. None
+        at any other call."""
+        out, self._warmup = self._warmup, None
+        return out
 
     def redetect(
         self,
@@ -722,26 +743,32 @@ class ClassicDetector:
 
     def _change(self, small: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """Per-pixel change now (uint8), ghosts of earlier ball positions removed."""
-        cfg = self.config
-        cache: dict[int, NDArray[np.uint8]] = {}
+        entries = list(self._hist)
+        pairs = [[entries[-g] for g in pair] for pair in self.config.gap_pairs]
+        return _paired_change(small, self._offset, pairs)
 
-        def tolerant_diff(gap: int) -> NDArray[np.uint8]:
-            if gap not in cache:
-                _, hi, lo, offset, _ = self._hist[-gap]
-                # Whole-pixel shifts are enough: the 3x3 tolerance absorbs the rest.
-                dx, dy = np.rint(self._offset - offset).astype(int)
-                if abs(dx) + abs(dy) > 0:
-                    hi, lo = _shifted(hi, dx, dy), _shifted(lo, dx, dy)
-                cache[gap] = cv2.max(cv2.subtract(small, hi), cv2.subtract(lo, small))
-            return cache[gap]
-
-        out: NDArray[np.uint8] | None = None
-        for pair in cfg.gap_pairs:
-            both = tolerant_diff(pair[0])
-            for gap in pair[1:]:
-                both = cv2.min(both, tolerant_diff(gap))
-            out = both if out is None else cv2.max(out, both)
-        assert out is not None
+    def _warmup_candidates(self, small: NDArray[np.uint8], bgr: NDArray[np.uint8]) -> list:
+        """Candidates of each frame in the history, compared with the frames ``gap`` after it
+        (the current one, ``small``, included), or ``gap`` before it where the shot has too
+        few after; a pair with fewer than two frames to compare with is left out, as it
+        would keep the ghost."""
+        hi, lo = cv2.dilate(small, _KERNEL), cv2.erode(small, _KERNEL)
+        entries = [*self._hist, (small, hi, lo, self._offset.copy(), bgr)]
+        last = len(entries) - 1
+        out = []
+        for j, (small_j, _, _, offset_j, bgr_j) in enumerate(entries[:-1]):
+            pairs = []
+            for pair in self.config.gap_pairs:
+                refs = [j + g if j + g <= last else j - g for g in pair]
+                refs = sorted({r for r in refs if r >= 0})
+                if len(refs) >= 2 or (len(pair) == 1 and refs):
+                    pairs.append([entries[r] for r in refs])
+            if not pairs:
+                out.append(np.zeros((0, N_CAND)))
+                continue
+            change = _paired_change(small_j, offset_j, pairs)
+            background = entries[min(j + 2, last)][4]
+            out.append(self._candidates(change, bgr_j, background))
         return out
 
     def _candidates(
@@ -795,6 +822,29 @@ class ClassicDetector:
                 thick[order],
             ]
         )
+
+
+def _paired_change(
+    small: NDArray[np.uint8], offset: FloatArray, pairs: Sequence[Sequence[tuple]]
+) -> NDArray[np.uint8]:
+    """Tolerant change of ``small`` (a work-size grey frame whose camera offset is ``offset``)
+    against each group of history entries ``(small, 3x3 max, 3x3 min, offset, bgr)``: the
+    smallest change within a group, the largest over the groups."""
+    out: NDArray[np.uint8] | None = None
+    for group in pairs:
+        both: NDArray[np.uint8] | None = None
+        for _, hi, lo, ref_offset, _ in group:
+            # Whole-pixel shifts are enough: the 3x3 tolerance absorbs the rest.
+            dx, dy = np.rint(offset - ref_offset).astype(int)
+            if abs(dx) + abs(dy) > 0:
+                hi, lo = _shifted(hi, dx, dy), _shifted(lo, dx, dy)
+            diff = cv2.max(cv2.subtract(small, hi), cv2.subtract(lo, small))
+            both = diff if both is None else cv2.min(both, diff)
+        if both is not None:
+            out = both if out is None else cv2.max(out, both)
+    if out is None:
+        raise ValueError("pairs must hold at least one frame to compare with")
+    return out
 
 
 def _blob_peaks(
@@ -1758,6 +1808,9 @@ class BallTracker:
         # the online tracks being followed.
         self._shot: list[int] = []
         self._online: list[_Online] = []
+        # Result indices of the shot's first distinct frames, which the detector compares
+        # with the frames after them once it has enough (``take_warmup``).
+        self._warm: list[int] = []
         self._seed_cfg = replace(self.config.track, min_seed_score=self.config.redetect.seed_score)
         self.stats = dict.fromkeys(
             (
@@ -1769,6 +1822,7 @@ class BallTracker:
                 "ball_outliers",
                 "ball_lost",
                 "redetected",
+                "warmup_detected",
             ),
             0,
         )
@@ -1780,6 +1834,7 @@ class BallTracker:
         # The detector's own candidates, which the online tracks follow (not each other's
         # re-detections, added to the results).
         self._own.append(res.cands)
+        self._take_warmup(res)
         self._width = bgr.shape[1]
         self.stats["frames"] += 1
         self.stats["duplicate_frames"] += res.status == "duplicate"
@@ -1792,6 +1847,24 @@ class BallTracker:
             row["ball_u"], row["ball_v"], row["ball_visible"] = float(uv[0]), float(uv[1]), True
         if self.config.redetect.enabled and hasattr(self.detector, "redetect"):
             self._follow_online(len(self._results) - 1)
+
+    def _take_warmup(self, res: FrameCandidates) -> None:
+        """Give the shot's first frames the candidates that the detector found for them once
+        frames after them came (a detector without ``take_warmup`` leaves them empty)."""
+        k = len(self._results) - 1
+        if res.status == "cut":
+            self._warm = [k]
+        elif res.status == "warmup":
+            self._warm.append(k)
+        elif res.status == "ok" and hasattr(self.detector, "take_warmup"):
+            late = self.detector.take_warmup()
+            if late is not None and len(late) == len(self._warm):
+                for kk, cands in zip(self._warm, late, strict=True):
+                    old = self._results[kk]
+                    self._results[kk] = FrameCandidates(cands, old.status, old.camera)
+                    self._own[kk] = self._results[kk].cands
+                self.stats["warmup_detected"] += sum(len(c) > 0 for c in late)
+            self._warm = []
 
     def _follow_online(self, k: int) -> None:
         """Carry the online tracks into result ``k`` (the latest) and start new ones from its
