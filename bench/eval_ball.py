@@ -1,6 +1,7 @@
 """Accuracy of the ball tracker on a synthetic match: precision and recall against the truth.
 
-    python bench/eval_ball.py MATCH_DIR [--frames N] [--model WEIGHTS] [--tol 4]
+    python bench/eval_ball.py MATCH_DIR [--frames N] [--model WEIGHTS] [--tol 4] [--work-width W]
+        [--max-downscale F]
 
 MATCH_DIR is the output of `courtnav synth match`. The tracker (classic, or the TrackNet at
 ``--model``) runs over the first ``--frames`` frames as the pipeline runs it, with the truth's
@@ -13,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -22,7 +24,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from courtnav.extract.ball import evaluate_ball, make_ball_tracker
+from courtnav.extract.ball import BallConfig, evaluate_ball, make_ball_tracker
 from courtnav.extract.media import iter_frames
 
 
@@ -32,12 +34,22 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=0, help="first N frames (0: all)")
     parser.add_argument("--model", default=None, help="TrackNet weights (default: classic)")
     parser.add_argument("--tol", type=float, default=4.0, help="pixels")
+    parser.add_argument(
+        "--work-width", type=int, default=None, help="the classic detector's work_width"
+    )
+    parser.add_argument(
+        "--max-downscale", type=float, default=None, help="its max_downscale (inf: none)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
 
     truth = pd.read_parquet(args.match_dir / "truth.parquet").set_index("frame")
-    tracker = make_ball_tracker(args.model)
+    config = BallConfig()
+    changes = {"work_width": args.work_width, "max_downscale": args.max_downscale}
+    changes = {k: v for k, v in changes.items() if v is not None}
+    config = replace(config, detector=replace(config.detector, **changes))
+    tracker = make_ball_tracker(args.model, config)
     rows = []
     start = time.process_time()
     for i, t, bgr in iter_frames(args.match_dir / "match.mp4"):

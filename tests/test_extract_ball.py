@@ -182,6 +182,8 @@ def test_evaluate_rejects_bad_input(kwargs, match):
     ("factory", "kwargs"),
     [
         (DetectorConfig, {"work_width": 10}),
+        (DetectorConfig, {"max_downscale": 0.5}),
+        (DetectorConfig, {"max_downscale": float("nan")}),
         (DetectorConfig, {"min_contrast": 0.0}),
         (DetectorConfig, {"gap_pairs": ()}),
         (DetectorConfig, {"gap_pairs": ((0, 2),)}),
@@ -346,6 +348,34 @@ def test_a_detector_without_warmup_candidates_leaves_the_first_frames_empty():
     frames, _ = toy_video(20)
     tracks = run_tracker(frames, BallTracker(detector=PastOnly()))
     assert not tracks["ball_visible"].to_numpy(bool)[:3].any()
+
+
+@pytest.mark.parametrize(
+    ("width", "config", "expected"),
+    [
+        (1280, {}, 640),  # the size the thresholds were set at: 720p halved
+        (640, {}, 640),  # never wider than the frame
+        (480, {}, 480),
+        (1920, {}, 960),  # 1080p: halved too, not cut to a third
+        (3840, {}, 1920),
+        (1920, {"max_downscale": float("inf")}, 640),
+        (1920, {"work_width": 1280}, 1280),
+    ],
+)
+def test_work_size_downscales_by_at_most_max_downscale(width, config, expected):
+    assert DetectorConfig(**config).work_size(width) == expected
+
+
+def test_a_1080p_frame_is_compared_at_half_its_width():
+    frames, truth = toy_video(12)
+    big = [cv2.resize(f, (1920, 1080), interpolation=cv2.INTER_LINEAR) for f in frames]
+    det = ClassicDetector()
+    for f in big:
+        res = det.detect(f)
+    assert det._hist[-1][0].shape == (540, 960)
+    # Candidates and the camera come back in the frame's own pixels.
+    d = np.hypot(*(res.cands[:, :2] - 3.0 * truth[-1] - 1.0).T)
+    assert d.min() < 2.0
 
 
 def test_a_cheaply_coded_repeat_counts_as_a_duplicate():

@@ -4,20 +4,20 @@ Two per-frame detectors propose *candidates* (pixel, score) and one trajectory s
 ball among them using the whole video:
 
 - **Classic** (:class:`ClassicDetector`, the default; no weights, a few milliseconds a frame):
-  the grey frame is downscaled to ``work_width`` and compared with earlier frames. The
-  comparison is *tolerant*: a pixel counts as changed only when it lies outside the range of
-  the earlier frame's 3x3 neighbourhood, so the sub-pixel drift and slow zoom of a broadcast
-  camera, which move every court line a little, leave no trace, while a ball that moved by
-  more than its size does. The smallest change over a pair of earlier frames (say ``t-1`` and
-  ``t-2``) keeps the ball where it is now and drops the ghost where it was; a short pair catches
-  fast balls, a long one (``t-3``, ``t-6``) slow ones near the top of a lob. Larger camera pans
-  are undone first (whole-pixel shifts from phase correlation). Changed blobs become
-  candidates, scored by contrast, a compact shape no thicker than a ball (a motion streak is
-  long but ball-thin), nothing else changing around them (a moving player's limbs are
-  cluttered), and colour. Colour is a bonus only, and only where the ball's yellow-green is new
-  at that pixel (a green court or a yellow shirt earns nothing): on real footage a small,
-  blurred ball takes on the court's colour (on the 526 labelled real frames the bonus fires for
-  3 % of the balls), so it cannot be a gate.
+  the grey frame is downscaled to ``work_width`` (by no more than ``max_downscale``) and
+  compared with earlier frames. The comparison is *tolerant*: a pixel counts as changed only
+  when it lies outside the range of the earlier frame's 3x3 neighbourhood, so the sub-pixel
+  drift and slow zoom of a broadcast camera, which move every court line a little, leave no
+  trace, while a ball that moved by more than its size does. The smallest change over a pair of
+  earlier frames (say ``t-1`` and ``t-2``) keeps the ball where it is now and drops the ghost
+  where it was; a short pair catches fast balls, a long one (``t-3``, ``t-6``) slow ones near
+  the top of a lob. Larger camera pans are undone first (whole-pixel shifts from phase
+  correlation). Changed blobs become candidates, scored by contrast, a compact shape no thicker
+  than a ball (a motion streak is long but ball-thin), nothing else changing around them (a
+  moving player's limbs are cluttered), and colour. Colour is a bonus only, and only where the
+  ball's yellow-green is new at that pixel (a green court or a yellow shirt earns nothing): on
+  real footage a small, blurred ball takes on the court's colour (on the 526 labelled real
+  frames the bonus fires for 3 % of the balls), so it cannot be a gate.
 - **Network** (``courtnav.extract.tracknet``): a TrackNet heatmap over three frames; its
   peaks become candidates in the same form.
 
@@ -177,7 +177,11 @@ def _check_int(owner: str, name: str, value: int, low: int) -> None:
 class DetectorConfig:
     """Settings of the classic motion detector.
 
-    ``work_width`` the width frames are compared at; ``gap_pairs`` the earlier frames (distinct
+    ``work_width`` the width frames are compared at, or ``1 / max_downscale`` of their own
+    width where that is wider (:meth:`work_size`: on real 1920x1080 broadcasts a fast ball's
+    faint streak, averaged over 3x3 pixels to reach 640, falls below the trajectory stage's
+    scores, and at 960 it does not; ``inf`` keeps ``work_width`` at every size);
+    ``gap_pairs`` the earlier frames (distinct
     frames back) compared in pairs: a pixel changed in every frame of a pair is kept, and the
     pairs are combined by the largest change; ``min_contrast`` grey levels of change a pixel
     needs; ``max_blob_px`` largest blob side and ``max_area_px`` largest blob area (full-res px at
@@ -198,6 +202,7 @@ class DetectorConfig:
     """
 
     work_width: int = 640
+    max_downscale: float = 2.0
     gap_pairs: tuple[tuple[int, ...], ...] = ((1, 2), (3, 6))
     min_contrast: float = 10.0
     max_blob_px: float = 120.0
@@ -217,6 +222,10 @@ class DetectorConfig:
     def __post_init__(self) -> None:
         own = "DetectorConfig"
         _check_int(own, "work_width", self.work_width, 160)
+        if not (isinstance(self.max_downscale, int | float) and self.max_downscale >= 1):
+            raise ValueError(
+                f"DetectorConfig.max_downscale must be >= 1, got {self.max_downscale!r}"
+            )
         _check_int(own, "redetect_frames", self.redetect_frames, 0)
         _check_int(own, "max_candidates", self.max_candidates, 1)
         for name in (
@@ -253,6 +262,10 @@ class DetectorConfig:
     @property
     def max_gap(self) -> int:
         return max(max(p) for p in self.gap_pairs)
+
+    def work_size(self, width: int) -> int:
+        """The width a frame ``width`` px wide is compared at (never wider than itself)."""
+        return min(width, max(self.work_width, math.ceil(width / self.max_downscale)))
 
 
 @dataclass(frozen=True)
@@ -568,7 +581,7 @@ class ClassicDetector:
 
     def _small(self, grey: NDArray[np.uint8]) -> NDArray[np.uint8]:
         h, w = grey.shape[:2]
-        ws = min(self.config.work_width, w)
+        ws = self.config.work_size(w)
         hs = max(16, int(round(h * ws / w)))
         return cv2.resize(grey, (ws, hs), interpolation=cv2.INTER_AREA) if ws < w else grey
 
@@ -666,7 +679,7 @@ class ClassicDetector:
         h, w = cur_full.shape
         # At full size, where the ball's centroid is sharper; the 3x3 tolerance of the work
         # size becomes as many full-size pixels.
-        to_full = w / min(cfg.work_width, w)
+        to_full = w / cfg.work_size(w)
         tol = np.ones((2 * int(round(to_full)) + 1,) * 2, np.uint8)
         t = tol.shape[0] // 2
         x, y = float(uv[0]), float(uv[1])
@@ -739,7 +752,7 @@ class ClassicDetector:
 
     def _camera(self, bgr: NDArray[np.uint8]) -> FloatArray:
         """The camera's movement since the shot began, in full-res px."""
-        return self._offset * (bgr.shape[1] / min(self.config.work_width, bgr.shape[1]))
+        return self._offset * (bgr.shape[1] / self.config.work_size(bgr.shape[1]))
 
     def _change(self, small: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """Per-pixel change now (uint8), ghosts of earlier ball positions removed."""
@@ -982,7 +995,7 @@ def detect_single(
     bgr = _check_bgr(bgr)
     _check_int("detect_single", "max_candidates", max_candidates, 1)
     h, w = bgr.shape[:2]
-    ws = min(cfg.work_width, w)
+    ws = cfg.work_size(w)
     scale = ws / w
     grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
     small = cv2.resize(grey, (ws, max(16, int(round(h * scale)))), interpolation=cv2.INTER_AREA)
