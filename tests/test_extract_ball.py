@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import glob
+import math
 import warnings
 from pathlib import Path
 
@@ -884,6 +885,76 @@ def test_single_frame_detector_on_real_broadcast_frames(real):
     assert total > 100
     # Measured: 0.75 on these 132 frames (0.72 on all 526; the best candidate alone: 0.08).
     assert found / total >= 0.7
+
+
+# The ball's pixel in frames of the shared ATP clips (frame, u, v), checked by eye on 4x
+# crops to within 5 px (bench/check_ball_real.py): the first frames of each clip, which the
+# detector compares with the frames after them, and fast balls whose faint streak only a
+# 1080p frame compared at 960 px (not 640) scores high enough to track.
+HAND_CHECKED_BALLS = {
+    "atp_artlabss_4": [
+        (3, 942.9, 425.1),
+        (6, 1043.5, 405.6),
+        (9, 1158.9, 391.5),
+        (12, 1219.5, 391.2),
+        (15, 1281.4, 317.1),
+        (18, 1314.6, 261.9),
+    ],
+    "atp_artlabss_5": [
+        (6, 1087.3, 599.9),
+        (30, 1040.4, 246.9),
+        (33, 1039.8, 244.2),
+        (36, 1039.5, 245.8),
+        (39, 1039.7, 251.8),
+        (42, 1041.0, 264.9),
+        (45, 1041.5, 275.4),
+        (48, 1043.3, 270.3),
+        (51, 1045.7, 251.5),
+        (54, 1049.4, 230.9),
+        (81, 528.3, 729.1),
+        (84, 438.6, 751.0),
+    ],
+    "atp_artlabss_6": [
+        (0, 1279.9, 591.7),
+        (3, 1340.2, 605.7),
+        (6, 1401.1, 631.6),
+        (9, 1463.1, 670.6),
+    ],
+    "atp_artlabss_8": [(3, 677.4, 594.4), (6, 652.9, 610.4), (159, 689.5, 130.5)],
+    "atp_vienna_a": [(0, 1006.1, 369.8), (6, 1027.3, 337.9)],
+    "atp_vienna_b": [
+        (0, 1182.9, 202.1),
+        (6, 1179.2, 190.3),
+        (180, 775.2, 147.9),
+        (186, 803.1, 200.4),
+        (192, 830.5, 261.6),
+        (198, 857.7, 333.9),
+        (294, 973.6, 422.9),
+    ],
+}
+
+
+@pytest.mark.real
+@pytest.mark.slow
+def test_classic_tracker_on_hand_checked_real_tennis_frames(real):
+    """Measured: all 34 found (session 5's tracker, without either change: none)."""
+    from courtnav.extract.media import iter_frames
+
+    found = total = 0
+    for name, balls in HAND_CHECKED_BALLS.items():
+        clip = real / "tennis" / "clips" / f"{name}.mp4"
+        tracker, rows = BallTracker(), []
+        for i, t, bgr in iter_frames(clip):  # frames one at a time: 1080p clips are large
+            row = {"frame": i, "t": t}
+            tracker.update(i, t, bgr, row)
+            rows.append(row)
+        tracks = tracker.finish(pd.DataFrame(rows))
+        uv = tracks[["ball_u", "ball_v"]].to_numpy()
+        vis = tracks["ball_visible"].to_numpy(bool)
+        for frame, u, v in balls:
+            found += bool(vis[frame] and math.hypot(uv[frame, 0] - u, uv[frame, 1] - v) <= 5.0)
+            total += 1
+    assert found >= 0.9 * total, (found, total)
 
 
 @pytest.mark.real
