@@ -20,6 +20,7 @@ from courtnav.synth.audio import (
     AudioParams,
     ClipVariety,
     PlayerTimbre,
+    aac_bit_rate,
     aac_round_trip,
     applause,
     bounce_sound,
@@ -511,6 +512,13 @@ def test_aac_round_trip_keeps_length_and_timing(bit_rate, stereo):
     assert err < 0.3
     # Lossy: not the input, and the coarser rate loses more.
     assert not np.allclose(mono, ref, atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("kbps", "bit_rate"), [(128.0, 128000), (131.9, 128000), (132.1, 136000), (96.0, 96000)]
+)
+def test_aac_bit_rate_rounds_to_steps_of_8_kbps(kbps, bit_rate):
+    assert aac_bit_rate(kbps) == bit_rate
 
 
 def test_aac_round_trip_rejects_bad_input():

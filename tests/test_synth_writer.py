@@ -37,6 +37,8 @@ def test_files_and_meta(match_dir):
         assert (video.width, video.height) == (640, 360)
         assert video.codec_context.name == "h264"
         assert c.streams.audio[0].codec_context.name == "aac"
+        # The encoder's average over a short file lands near the rate it was set to.
+        assert abs(c.streams.audio[0].bit_rate - 128000) < 0.15 * 128000
         assert sum(1 for _ in c.decode(video=0)) == meta["n_frames"]
 
 

@@ -1320,6 +1320,12 @@ class ClipVariety:
         )
 
 
+def aac_bit_rate(kbps: float) -> int:
+    """``kbps`` (a drawn bit rate, kbit/s) as the bit rate in bit/s an AAC encoder is set to:
+    the nearest multiple of 8 kbit/s, the steps broadcasters' encoders are set in."""
+    return int(round(float(kbps) / 8.0)) * 8000
+
+
 def aac_round_trip(x: np.ndarray, sample_rate: int, bit_rate: int) -> np.ndarray:
     """`x` `(N, 2)` or `(N,)` float through an AAC encode and decode (PyAV, in memory, the
     codec the match writer and real broadcasts use): the same shape, float32, time-aligned
@@ -1483,10 +1489,10 @@ def _clip(
     y = _broadcast_chain(x.astype(np.float32), sample_rate, params.broadcast_lowpass_hz)
     if variety.codec_kbps is not None:
         kbps = rng.uniform(*variety.codec_kbps)
-        y = aac_round_trip(y, sample_rate, int(round(kbps / 8.0)) * 8000)
+        y = aac_round_trip(y, sample_rate, aac_bit_rate(kbps))
         if variety.recode_fraction > 0 and rng.random() < variety.recode_fraction:
             kbps = rng.uniform(*variety.codec_kbps)
-            y = aac_round_trip(y, sample_rate, int(round(kbps / 8.0)) * 8000)
+            y = aac_round_trip(y, sample_rate, aac_bit_rate(kbps))
     return y.mean(axis=1)
 
 

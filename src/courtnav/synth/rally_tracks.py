@@ -27,6 +27,7 @@ from scipy import signal
 from courtnav.synth.audio import (
     SAMPLE_RATE,
     ClipVariety,
+    aac_bit_rate,
     aac_round_trip,
     event_audio_times,
     render_audio,
@@ -89,7 +90,7 @@ def write_rally_tracks(
         script = generate_match(float(duration_s), 25.0, match_seed)
         sound = render_audio(script, float(duration_s), SAMPLE_RATE, seed=match_seed)
         kbps = rng.uniform(*kbps_range)
-        sound = aac_round_trip(sound, SAMPLE_RATE, int(round(kbps / 8.0)) * 8000).mean(axis=1)
+        sound = aac_round_trip(sound, SAMPLE_RATE, aac_bit_rate(kbps)).mean(axis=1)
         sound = signal.resample_poly(sound, TRACK_RATE, SAMPLE_RATE)
         sound *= min(1.0, 0.95 / max(float(np.max(np.abs(sound))), 1e-9))
         events = script.events.loc[script.events["kind"] == "hit"]

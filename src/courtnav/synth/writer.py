@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from courtnav import __version__
-from courtnav.synth.audio import render_audio
+from courtnav.synth.audio import aac_bit_rate, render_audio
 from courtnav.synth.director import BroadcastPlan, plan_broadcast, replay_view
 from courtnav.synth.rally import MatchScript, generate_match
 from courtnav.synth.render import FrameState, MatchplayRenderer
@@ -29,6 +29,7 @@ from courtnav.synth.styles import get_style
 
 SCHEMA_VERSION = 1
 SAMPLE_RATE = 48000
+MATCH_AAC_KBPS = 128.0  # the match sound's AAC bit rate
 ALLOWED_FPS = (25.0, 30.0, 50.0)
 MIN_SIZE, MAX_SIZE = (640, 360), (1920, 1080)
 # Broadcast cameras shoot sport with a short shutter: real frames show ball streaks of about
@@ -276,6 +277,9 @@ def _write_into(folder: Path, spec: MatchSpec, progress) -> dict:
         video.width, video.height, video.pix_fmt = spec.width, spec.height, "yuv420p"
         video.options = {"preset": "veryfast", "crf": str(spec.crf)}
         sound = container.add_stream("aac", rate=SAMPLE_RATE, layout="stereo")
+        # Set, not left to FFmpeg's default (128 kbit/s today): the training clips' codec
+        # variety (ClipVariety.codec_kbps) is drawn around this rate.
+        sound.bit_rate = aac_bit_rate(MATCH_AAC_KBPS)
         apos = 0
         for f in range(plan.n_frames):
             image, row = composer.frame(f)
