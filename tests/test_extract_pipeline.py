@@ -98,9 +98,11 @@ def test_bad_config():
     with pytest.raises(ValueError, match="hits-model"):
         ExtractConfig(oracle=("court",))
     with pytest.raises(ValueError, match="one source"):
-        ExtractConfig(hits_model="h.safetensors", events_model="e.safetensors")
-    with pytest.raises(ValueError, match="one source"):
         ExtractConfig(oracle=("hits",), events_model="e.safetensors")
+    with pytest.raises(ValueError, match="one source"):
+        ExtractConfig(oracle=("hits",), hits_model="h.safetensors")
+    # The two models together are one source: the sound and the ball track fused.
+    ExtractConfig(hits_model="h.safetensors", events_model="e.safetensors")
 
 
 @pytest.fixture(scope="module")

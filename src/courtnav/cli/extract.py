@@ -42,8 +42,10 @@ def extract(
     events_model: Path | None = typer.Option(
         None,
         "--events-model",
-        help="Find the hits in the ball track instead of the sound, with this model from "
-        "`courtnav ball events-train` (safetensors): for videos without usable sound.",
+        help="Find the hits in the ball track, with this model from `courtnav ball "
+        "events-train` (safetensors): instead of the sound, for videos without usable sound; "
+        "with --hits-model too, in the sound and the ball track together (a weak sound "
+        "confirmed by a break in the ball's path, a clear ball hit the sound missed).",
     ),
     ball_model: Path | None = typer.Option(
         None,

@@ -1105,6 +1105,45 @@ class HitDetector:
             det = replace(det, threshold=threshold)
         return pick_hits(x, rate, times, p, det, attack)
 
+    def candidates(
+        self, samples: np.ndarray, sample_rate: int, floor: float = 0.05
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """Every hit candidate of `samples` `(N,)` or `(N, C)`, kept or not, for a caller
+        that weighs them with other evidence (`extract.hit_fusion`): `(times (K,) s
+        ascending, scores (K,), threshold)`.
+
+        With a rally context the candidates are the context's, scored by its P(hit), and
+        `threshold` is the context's; otherwise the peaks of the frame P(hit) over `floor`
+        (one per `detection.nms_s`, past the contrast test when it is set), scored by P(hit),
+        and `threshold` is `detection.threshold`. Times are refined to the attack as
+        `detect` refines them, so the candidates at or over `threshold` are its hits.
+        """
+        x = resample_for(samples, sample_rate, self.features)
+        times, p, attack = self._probabilities(x)
+        det = self.detection
+        if self.context is not None:
+            peaks, score = self.context.score(times, p, attack)
+            threshold = self.context.config.threshold
+        else:
+            if len(p) < 3:
+                return np.zeros(0), np.zeros(0), float(det.threshold)
+            step = float(np.median(np.diff(times)))
+            peaks, _ = signal.find_peaks(
+                np.concatenate([[0.0], p, [0.0]]),
+                height=floor,
+                distance=max(1, int(round(det.nms_s / step))),
+            )
+            peaks -= 1
+            if det.min_contrast_db is not None and len(peaks):
+                contrast = attack_contrast(attack, peaks, int(round(det.context_s / step)))
+                peaks = peaks[contrast >= det.min_contrast_db]
+            score = p[peaks]
+            threshold = det.threshold
+        rate = self.features.sample_rate
+        refined = refine_onsets(x, rate, times[peaks], det.refine_s, det.refine_highpass_hz)
+        order = np.argsort(refined, kind="stable")
+        return refined[order], np.asarray(score, dtype=np.float64)[order], float(threshold)
+
     def detect_file(
         self,
         video_path: str | os.PathLike,

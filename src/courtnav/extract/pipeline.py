@@ -6,7 +6,7 @@ The six stages of the paper run over one streaming decode of the video:
    once the video has been read;
 2. audio hit detector: over the whole sound track (or, with `ExtractConfig.events_model`, hits
    found in the ball track once it is complete: `extract.ball_events`, for videos without
-   usable sound);
+   usable sound; with both models, the two together: `extract.hit_fusion`);
 3. court (H per frame), 4. ball and 5. near player: frame stages that see every decoded
    frame in order;
 6. episodes: cut from the tracks and the hit times.
@@ -69,10 +69,9 @@ class ExtractConfig:
         if unknown:
             raise ValueError(f"unknown oracle stage(s) {unknown}; choose from {ORACLE_STAGES}")
         object.__setattr__(self, "oracle", tuple(s for s in ORACLE_STAGES if s in self.oracle))
-        sources = (
-            ("hits" in self.oracle)
-            + (self.hits_model is not None)
-            + (self.events_model is not None)
+        # The two models together are one source: the sound and the ball track fused.
+        sources = ("hits" in self.oracle) + (
+            self.hits_model is not None or self.events_model is not None
         )
         if sources == 0:
             raise ValueError(
@@ -83,7 +82,7 @@ class ExtractConfig:
             )
         if sources > 1:
             raise ValueError(
-                "hits come from one source: give one of --hits-model, --events-model and "
+                "hits come from one source: give --hits-model and/or --events-model, or "
                 "--oracle hits"
             )
 
@@ -201,13 +200,32 @@ def _oracle_hits(match_dir: Path) -> np.ndarray:
     return np.sort(events.loc[events["kind"] == "hit", "t"].to_numpy(dtype=np.float64))
 
 
+def _matchplay_ball(tracks: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(t (N,), ball pixels (N, 2)) of ``tracks``, NaN but in matchplay frames with the ball
+    seen (a replay's ball is another view)."""
+    ok = tracks["ball_visible"].to_numpy(dtype=bool) & tracks["matchplay"].to_numpy(dtype=bool)
+    uv = np.where(ok[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=np.float64), np.nan)
+    return tracks["t"].to_numpy(dtype=np.float64), uv
+
+
 def ball_track_hits(tracks: pd.DataFrame, model, width: int, height: int) -> np.ndarray:
     """Hit times (s) found in the ball track of one video's ``tracks`` by a
     `BallEventModel`, from matchplay frames only (a replay's ball is another view)."""
-    ok = tracks["ball_visible"].to_numpy(dtype=bool) & tracks["matchplay"].to_numpy(dtype=bool)
-    uv = np.where(ok[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=np.float64), np.nan)
-    found = model.find_events(tracks["t"].to_numpy(dtype=np.float64), uv, height, width)
+    t, uv = _matchplay_ball(tracks)
+    found = model.find_events(t, uv, height, width)
     return np.sort(found.loc[found["kind"] == "hit", "t"].to_numpy(dtype=np.float64))
+
+
+def fused_hits(tracks: pd.DataFrame, model, width: int, height: int, sound: tuple) -> np.ndarray:
+    """Hit times (s) of the sound's candidates ``sound`` (`HitDetector.candidates`:
+    times, scores, threshold) and the matchplay ball track of ``tracks`` together
+    (`hit_fusion.fuse_hits`, at the detector's own threshold)."""
+    from courtnav.extract.hit_fusion import FusionConfig, ball_candidates, fuse_hits
+
+    sound_t, sound_p, threshold = sound
+    t, uv = _matchplay_ball(tracks)
+    events = ball_candidates(model, t, uv, height, width)
+    return fuse_hits(sound_t, sound_p, events, FusionConfig(sound_threshold=threshold))
 
 
 def undistorted_tracks(tracks: pd.DataFrame, width: int, height: int) -> pd.DataFrame:
@@ -272,25 +290,32 @@ def extract_video(
     # Hits first: a video without sound fails before the long decode.
     start = time.perf_counter()
     events_model = None
+    sound = None  # the sound's candidates, when they are fused with the ball track's
+    hit_times = np.zeros(0)  # with an events model, found in the ball track below
     if "hits" in config.oracle:
         hit_times = _oracle_hits(match_dir)
-    elif config.events_model is not None:
+    if config.events_model is not None:
         from courtnav.extract.ball_events import BallEventModel
 
         events_model = BallEventModel.load(config.events_model)
-        hit_times = np.zeros(0)  # found in the ball track below
-    else:
+    if config.hits_model is not None:
         from courtnav.extract.hits import HitDetector
 
         detector = HitDetector.load(config.hits_model)
         try:
             samples, rate = read_audio(path, sample_rate=detector.features.sample_rate)
         except NoAudioError as exc:
-            raise UserError(
-                f"{exc}; find its hits in the ball track instead with --events-model MODEL "
-                f"(from `courtnav ball events-train`)"
-            ) from exc
-        hit_times = detector.detect(samples, rate)
+            hint = (
+                "leave out --hits-model to find its hits in the ball track alone"
+                if events_model is not None
+                else "find its hits in the ball track instead with --events-model MODEL "
+                "(from `courtnav ball events-train`)"
+            )
+            raise UserError(f"{exc}; {hint}") from exc
+        if events_model is None:
+            hit_times = detector.detect(samples, rate)
+        else:
+            sound = detector.candidates(samples, rate)
     timer.add("hits", start)
 
     rows: list[dict] = []
@@ -323,7 +348,10 @@ def extract_video(
 
     if events_model is not None:
         start = time.perf_counter()
-        hit_times = ball_track_hits(tracks, events_model, info.width, info.height)
+        if sound is None:
+            hit_times = ball_track_hits(tracks, events_model, info.width, info.height)
+        else:
+            hit_times = fused_hits(tracks, events_model, info.width, info.height, sound)
         timer.add("hits", start)
     frame_of_hit = np.searchsorted(tracks["t"].to_numpy(), hit_times - 0.5 / info.fps)
     frame_of_hit = frame_of_hit[frame_of_hit < len(tracks)]
@@ -351,6 +379,8 @@ def extract_video(
         "hits": len(hit_times),
         "hits_from": "truth"
         if "hits" in config.oracle
+        else "sound and ball track"
+        if sound is not None
         else "ball track"
         if events_model is not None
         else "sound",

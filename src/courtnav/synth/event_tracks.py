@@ -169,6 +169,41 @@ def _tosses(script) -> list[tuple[int, int]]:
     return out
 
 
+def event_track_of(
+    script,
+    width: int,
+    height: int,
+    noise: TrackerNoise | None,
+    rng: np.random.Generator,
+) -> EventTrack:
+    """The spoilt ball track of an existing match ``script`` (`synth.rally.generate_match`)
+    through the director's main camera, and its true events: so that the same match's sound
+    (`synth.audio.render_audio`) and ball track can be had together. ``rng`` draws the
+    camera path and the spoiling; ``noise`` None is the default `TrackerNoise`."""
+    from courtnav.synth.director import DirectorConfig, main_camera_path
+
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy Generator, got {type(rng).__name__}")
+    noise = noise or TrackerNoise()
+    cameras = main_camera_path(script, width, height, rng, DirectorConfig())
+    ball = np.asarray(script.ball_position, dtype=np.float64)
+    uv = _project(cameras, np.nan_to_num(ball, nan=0.0))
+    uv[~np.isfinite(ball).all(axis=1)] = np.nan
+    players = np.asarray(script.player_state, dtype=np.float64)[:, :, :2]
+    near_body = np.hypot(*(ball[:, None, :2] - players).transpose(2, 0, 1)).min(axis=1)
+    beside = np.nan_to_num(near_body, nan=np.inf) <= noise.body_m
+    beside &= np.nan_to_num(ball[:, 2], nan=np.inf) <= noise.body_top_m
+    spoilt = spoil(uv, beside, height, float(script.fps), noise, rng, _tosses(script))
+    # A tracker reports pixels of the image only.
+    inside = (spoilt >= 0).all(axis=1) & (spoilt[:, 0] < width) & (spoilt[:, 1] < height)
+    spoilt[~inside] = np.nan
+    ev = script.events
+    events = ev.loc[ev["kind"].isin(["hit", "bounce"]), ["kind", "t", "frame", "player"]]
+    return EventTrack(
+        np.asarray(script.t, dtype=np.float64), spoilt, width, height, events.reset_index(drop=True)
+    )
+
+
 def simulate_event_track(
     duration_s: float,
     fps: float,
@@ -178,26 +213,8 @@ def simulate_event_track(
     noise: TrackerNoise | None = None,
 ) -> EventTrack:
     """One match of ``duration_s`` at ``fps``: its spoilt ball track and true events."""
-    from courtnav.synth.director import DirectorConfig, main_camera_path
     from courtnav.synth.rally import generate_match
 
-    noise = noise or TrackerNoise()
     rng = np.random.default_rng(seed)
     script = generate_match(float(duration_s), float(fps), int(rng.integers(2**31 - 1)))
-    cameras = main_camera_path(script, width, height, rng, DirectorConfig())
-    ball = np.asarray(script.ball_position, dtype=np.float64)
-    uv = _project(cameras, np.nan_to_num(ball, nan=0.0))
-    uv[~np.isfinite(ball).all(axis=1)] = np.nan
-    players = np.asarray(script.player_state, dtype=np.float64)[:, :, :2]
-    near_body = np.hypot(*(ball[:, None, :2] - players).transpose(2, 0, 1)).min(axis=1)
-    beside = np.nan_to_num(near_body, nan=np.inf) <= noise.body_m
-    beside &= np.nan_to_num(ball[:, 2], nan=np.inf) <= noise.body_top_m
-    spoilt = spoil(uv, beside, height, fps, noise, rng, _tosses(script))
-    # A tracker reports pixels of the image only.
-    inside = (spoilt >= 0).all(axis=1) & (spoilt[:, 0] < width) & (spoilt[:, 1] < height)
-    spoilt[~inside] = np.nan
-    ev = script.events
-    events = ev.loc[ev["kind"].isin(["hit", "bounce"]), ["kind", "t", "frame", "player"]]
-    return EventTrack(
-        np.asarray(script.t, dtype=np.float64), spoilt, width, height, events.reset_index(drop=True)
-    )
+    return event_track_of(script, width, height, noise, rng)
