@@ -86,7 +86,6 @@ def real(model: BallEventModel, root: Path, fps: float, tol: float) -> dict:
 
 
 def real_clips(model: BallEventModel, root: Path) -> dict:
-    import pandas as pd
 
     from bench_hits import REAL_HITS
     from courtnav.extract.ball import BallTracker
@@ -96,12 +95,7 @@ def real_clips(model: BallEventModel, root: Path) -> dict:
     for name, hits in REAL_HITS.items():
         path = root / "tennis" / "clips" / f"{name}.mp4"
         info = probe(path)
-        tracker, rows = BallTracker(), []
-        for index, t, bgr in iter_frames(path):
-            row = {"frame": index, "t": t}
-            tracker.update(index, t, bgr, row)
-            rows.append(row)
-        tracks = tracker.finish(pd.DataFrame(rows))
+        tracks = BallTracker().track(iter_frames(path))
         seen = tracks["ball_visible"].to_numpy(dtype=bool)
         uv = np.where(seen[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=float), np.nan)
         events = model.find_events(tracks["t"].to_numpy(dtype=float), uv, info.height, info.width)

@@ -128,12 +128,7 @@ def _real_tracks(path: Path) -> tuple[pd.DataFrame, int, int]:
     from courtnav.extract.media import iter_frames, probe
 
     info = probe(path)
-    tracker, rows = BallTracker(), []
-    for i, t, bgr in iter_frames(path):
-        row = {"frame": i, "t": t}
-        tracker.update(i, t, bgr, row)
-        rows.append(row)
-    return tracker.finish(pd.DataFrame(rows)), info.width, info.height
+    return BallTracker().track(iter_frames(path)), info.width, info.height
 
 
 def count_real(table: pd.DataFrame, verified: list[float]) -> int:

@@ -47,15 +47,6 @@ COLUMNS, ROWS = 7, 4
 REPORTED, UNREPORTED = (0, 0, 255), (255, 0, 255)
 
 
-def track_clip(path: Path) -> pd.DataFrame:
-    tracker, rows = BallTracker(), []
-    for i, t, bgr in iter_frames(path):
-        row = {"frame": i, "t": t}
-        tracker.update(i, t, bgr, row)
-        rows.append(row)
-    return tracker.finish(pd.DataFrame(rows))
-
-
 def tiles_of(name: str, tracks: pd.DataFrame, step: int) -> list[dict]:
     """The sampled frames of one clip with the reported ball (or the track's line between
     reports where there is none)."""
@@ -108,7 +99,7 @@ def sheets(real: Path, out: Path, step: int) -> None:
     out.mkdir(parents=True, exist_ok=True)
     tiles, images = [], []
     for path in sorted((real / "tennis" / "clips").glob("*.mp4")):
-        tracks = track_clip(path)
+        tracks = BallTracker().track(iter_frames(path))
         tracks.to_csv(out / f"{path.stem}.csv", index=False)
         fps = probe(path).fps
         clip_tiles = tiles_of(path.stem, tracks, step * (2 if fps > 45 else 1))

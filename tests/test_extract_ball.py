@@ -105,12 +105,7 @@ def toy_video(
 
 def run_tracker(frames: list[np.ndarray], tracker: BallTracker | None = None) -> pd.DataFrame:
     tracker = tracker or BallTracker()
-    rows = []
-    for i, bgr in enumerate(frames):
-        row = {"frame": i, "t": i / 25.0}
-        tracker.update(i, i / 25.0, bgr, row)
-        rows.append(row)
-    return tracker.finish(pd.DataFrame(rows))
+    return tracker.track((i, i / 25.0, bgr) for i, bgr in enumerate(frames))
 
 
 # --- evaluate_ball -----------------------------------------------------------------------------
@@ -775,6 +770,38 @@ def test_cli_train_rejects_a_missing_match(tmp_path):
     assert isinstance(result.exception, UserError)
 
 
+def test_cli_track_writes_the_ball_of_every_frame(tmp_path):
+    import json
+
+    import av
+    from typer.testing import CliRunner
+
+    from courtnav.cli.ball import app
+
+    frames, truth = toy_video(30)
+    video = tmp_path / "toy.mp4"
+    with av.open(str(video), "w") as container:
+        stream = container.add_stream("libx264", rate=25)
+        stream.width, stream.height, stream.pix_fmt = 640, 360, "yuv420p"
+        stream.options = {"crf": "12"}
+        for i, bgr in enumerate(frames):
+            frame = av.VideoFrame.from_ndarray(bgr, format="bgr24")
+            frame.pts = i
+            container.mux(stream.encode(frame))
+        container.mux(stream.encode(None))
+    out = tmp_path / "sub" / "ball.csv"
+    result = CliRunner().invoke(app, ["track", str(video), "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output.strip().splitlines()[-1])
+    assert summary["csv"] == str(out) and summary["frames"] == 30
+    table = pd.read_csv(out)
+    assert list(table.columns) == ["frame", "t", "ball_u", "ball_v", "ball_visible"]
+    assert table["frame"].tolist() == list(range(30))
+    seen = table["ball_visible"].to_numpy(bool)
+    err = np.hypot(*(table[["ball_u", "ball_v"]].to_numpy()[seen] - truth[seen]).T)
+    assert seen.mean() >= 0.9 and np.median(err) < 1.0
+
+
 # --- slow: synthetic broadcasts from the renderer -------------------------------------------------
 
 
@@ -943,12 +970,7 @@ def test_classic_tracker_on_hand_checked_real_tennis_frames(real):
     found = total = 0
     for name, balls in HAND_CHECKED_BALLS.items():
         clip = real / "tennis" / "clips" / f"{name}.mp4"
-        tracker, rows = BallTracker(), []
-        for i, t, bgr in iter_frames(clip):  # frames one at a time: 1080p clips are large
-            row = {"frame": i, "t": t}
-            tracker.update(i, t, bgr, row)
-            rows.append(row)
-        tracks = tracker.finish(pd.DataFrame(rows))
+        tracks = BallTracker().track(iter_frames(clip))  # one frame at a time: 1080p
         uv = tracks[["ball_u", "ball_v"]].to_numpy()
         vis = tracks["ball_visible"].to_numpy(bool)
         for frame, u, v in balls:

@@ -102,14 +102,12 @@ def track(
     as_json: bool = typer.Option(False, "--json", help="Print the stage's counts as JSON."),
 ) -> None:
     """Track the ball through every frame of VIDEO and write its pixel per frame."""
-    import pandas as pd
 
     from courtnav.extract.ball import make_ball_tracker
     from courtnav.extract.media import iter_frames, probe
 
     info = probe(video)
     tracker = make_ball_tracker(None if model is None else str(model))
-    rows = []
     console = Console(stderr=True)
     with Progress(
         TextColumn("{task.description}"),
@@ -120,12 +118,9 @@ def track(
         transient=as_json,
     ) as bar:
         task = bar.add_task(f"tracking {video.name}", total=info.n_frames)
-        for index, t, bgr in iter_frames(video):
-            row = {"frame": index, "t": t}
-            tracker.update(index, t, bgr, row)
-            rows.append(row)
-            bar.update(task, completed=index + 1)
-    tracks = tracker.finish(pd.DataFrame(rows))
+        tracks = tracker.track(
+            iter_frames(video), lambda index: bar.update(task, completed=index + 1)
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     tracks[["frame", "t", "ball_u", "ball_v", "ball_visible"]].to_csv(out, index=False)
     if as_json:

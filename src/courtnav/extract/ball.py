@@ -64,7 +64,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -2046,6 +2046,25 @@ class BallTracker:
         else:
             self.stats["ball_lost"] = int((~vis_all).sum())
         return out
+
+    def track(
+        self,
+        frames: Iterable[tuple[int, float, NDArray[np.uint8]]],
+        progress: Callable[[int], None] | None = None,
+    ) -> pd.DataFrame:
+        """Every frame of ``frames`` ((index, t, bgr) in order, as `media.iter_frames` yields
+        them) through :meth:`update`, then :meth:`finish`: the tracks (frame, t, ball_u,
+        ball_v, ball_visible). ``progress(index)`` after each frame."""
+        rows = []
+        for index, t, bgr in frames:
+            row = {"frame": index, "t": t}
+            self.update(index, t, bgr, row)
+            rows.append(row)
+            if progress is not None:
+                progress(index)
+        if not rows:
+            raise ValueError("frames holds no frame to track")
+        return self.finish(pd.DataFrame(rows))
 
     def track_arrays(
         self, matchplay: NDArray[np.bool_] | None = None, frames: NDArray[np.int64] | None = None
