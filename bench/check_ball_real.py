@@ -1,6 +1,7 @@
 """Hand check of the ball tracker on the real ATP clips, which have no ball labels.
 
-Two steps. ``sheets`` runs the default tracker over each clip of ``REAL/tennis/clips`` and
+Two steps. ``sheets`` runs ``courtnav extract``'s frame stages (court, ball, near player;
+``--ball-only``: the ball tracker alone) over each clip of ``REAL/tennis/clips`` and
 writes contact sheets of every ``--step``-th frame (twice the step at 60 fps): a 48 px crop
 around the reported ball, shown 4x, with ticks 5 to 9 px from the centre (red where the
 tracker reports the ball; magenta where it does not, the crop then centred where the track
@@ -95,11 +96,31 @@ def write_grid(path: Path, images: list[np.ndarray], columns: int) -> None:
     cv2.imwrite(str(path), np.vstack(rows))
 
 
-def sheets(real: Path, out: Path, step: int) -> None:
+def pipeline_tracks(path: Path) -> pd.DataFrame:
+    """The tracks of ``courtnav extract``'s frame stages (court, ball, near player) over the
+    clip, every frame taken as matchplay (the matchplay filter keeps all of these clips'):
+    the ball stage then also knows the near player's feet."""
+    from courtnav.extract.pipeline import ExtractConfig, default_frame_stages
+
+    stages = default_frame_stages(ExtractConfig(oracle=("hits",)))
+    rows = []
+    for i, t, bgr in iter_frames(path):
+        row = {"frame": i, "t": t}
+        for stage in stages:
+            stage.update(i, t, bgr, row)
+        rows.append(row)
+    tracks = pd.DataFrame(rows)
+    tracks["matchplay"] = True
+    for stage in stages:
+        tracks = stage.finish(tracks)
+    return tracks
+
+
+def sheets(real: Path, out: Path, step: int, pipeline: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
     tiles, images = [], []
     for path in sorted((real / "tennis" / "clips").glob("*.mp4")):
-        tracks = BallTracker().track(iter_frames(path))
+        tracks = pipeline_tracks(path) if pipeline else BallTracker().track(iter_frames(path))
         tracks.to_csv(out / f"{path.stem}.csv", index=False)
         fps = probe(path).fps
         clip_tiles = tiles_of(path.stem, tracks, step * (2 if fps > 45 else 1))
@@ -192,6 +213,12 @@ def main() -> None:
     s.add_argument("--real", type=Path, default=Path("../shared/real"))
     s.add_argument("--out", type=Path, required=True)
     s.add_argument("--step", type=int, default=3, help="every STEP-th frame (2x at 60 fps)")
+    s.add_argument(
+        "--ball-only",
+        action="store_true",
+        help="the ball tracker alone, not with the court and player stages of `courtnav "
+        "extract` (without the player's feet it cannot tell his shoes from the ball)",
+    )
     w = sub.add_parser("wide", help="whole-frame views of some tiles")
     w.add_argument("--real", type=Path, default=Path("../shared/real"))
     w.add_argument("--out", type=Path, required=True)
@@ -202,7 +229,7 @@ def main() -> None:
     args = ap.parse_args()
     cv2.setNumThreads(1)
     if args.command == "sheets":
-        sheets(args.real, args.out, args.step)
+        sheets(args.real, args.out, args.step, pipeline=not args.ball_only)
     elif args.command == "wide":
         wide(args.out, args.real, args.tiles)
     else:

@@ -179,6 +179,8 @@ def test_evaluate_rejects_bad_input(kwargs, match):
     [
         (DetectorConfig, {"work_width": 10}),
         (DetectorConfig, {"max_downscale": 0.5}),
+        (TrackConfig, {"feet_px": -1.0}),
+        (TrackConfig, {"feet_share": 0.0}),
         (DetectorConfig, {"max_downscale": float("nan")}),
         (DetectorConfig, {"min_contrast": 0.0}),
         (DetectorConfig, {"gap_pairs": ()}),
@@ -444,6 +446,32 @@ def test_link_tracks_picks_the_arc_among_clutter(seed):
     assert res.visible.all()
     assert np.hypot(*(res.uv - path).T).max() < 1e-6
     assert res.tracks == 1
+
+
+def test_link_tracks_leaves_a_shoe_at_the_players_feet():
+    """A white shoe: a strong, smooth, slow blob at the feet, taking frames that a weaker
+    ball flight also crosses. Given the feet, the ball wins those frames."""
+    rng = np.random.default_rng(5)
+    n = 40
+    ball = 2 * ball_path(n)
+    feet = np.column_stack([300 + 1.5 * np.arange(n), np.full(n, 650.0)])
+    shoe = feet + [12.0, -4.0] + 0.3 * np.sin(np.arange(n) / 3)[:, None]
+    cands = _cands(ball, rng)
+    for k in range(n):
+        cands[k][0, 2] = 1.6  # the ball, fainter than the shoe
+        row = np.zeros(len(CAND_COLUMNS))
+        row[:3] = [*shoe[k], 2.4]
+        cands[k] = np.vstack([cands[k], row])
+    config = TrackConfig(min_speed_px=1.0, feet_px=30.0)
+    blind = link_tracks(cands, np.zeros(n, bool), 1280, config)
+    on_shoe = np.hypot(*(blind.uv - shoe).T) < 1.0
+    assert on_shoe.sum() > n // 2  # the shoe's weight beats the ball where both run
+    seen = link_tracks(cands, np.zeros(n, bool), 1280, config, feet=feet)
+    assert seen.visible.all()
+    assert np.hypot(*(seen.uv - ball).T).max() < 1e-6
+    # No feet known (NaN) is the same as none given.
+    unknown = link_tracks(cands, np.zeros(n, bool), 1280, config, feet=np.full((n, 2), np.nan))
+    assert np.array_equal(np.nan_to_num(unknown.uv), np.nan_to_num(blind.uv))
 
 
 def test_link_tracks_fills_short_gaps_only():
@@ -977,6 +1005,35 @@ def test_classic_tracker_on_hand_checked_real_tennis_frames(real):
             found += bool(vis[frame] and math.hypot(uv[frame, 0] - u, uv[frame, 1] - v) <= 5.0)
             total += 1
     assert found >= 0.9 * total, (found, total)
+
+
+@pytest.mark.real
+@pytest.mark.slow
+def test_with_the_player_stage_the_near_players_shoe_is_no_ball(real):
+    """Vienna b, frames 300-320: the ball flies toward the near player while his white shoe
+    moves below it; alone, the ball stage took the shoe (a long, strong tracklet), with the
+    player stage's foot point it keeps to the ball (checked by eye, 5 px)."""
+    from courtnav.extract.media import iter_frames
+    from courtnav.extract.pipeline import ExtractConfig, default_frame_stages
+
+    clip = real / "tennis" / "clips" / "atp_vienna_b.mp4"
+    stages = default_frame_stages(ExtractConfig(oracle=("hits",)))
+    rows = []
+    for i, t, bgr in iter_frames(clip):
+        row = {"frame": i, "t": t}
+        for stage in stages:
+            stage.update(i, t, bgr, row)
+        rows.append(row)
+    tracks = pd.DataFrame(rows)
+    tracks["matchplay"] = True
+    for stage in stages:
+        tracks = stage.finish(tracks)
+    uv = tracks[["ball_u", "ball_v"]].to_numpy()
+    for frame, ball in ((306, (972.2, 378.7)), (312, (971.0, 367.2))):
+        assert math.hypot(*(uv[frame] - ball)) <= 5.0, (frame, uv[frame])
+    shoe = np.array([1001.7, 608.0])  # where the ball stage alone put the ball at frame 318
+    seen = tracks["ball_visible"].to_numpy(bool)
+    assert not seen[318] or math.hypot(*(uv[318] - shoe)) > 20.0
 
 
 @pytest.mark.real

@@ -306,7 +306,11 @@ class TrackConfig:
     ``min_attached`` ones do); ``gap_hole`` 0 turns the search off. Outliers: a point farther
     than ``outlier_px`` + ``outlier_frac`` x speed from the fit of its neighbours is dropped
     (and filled from the fit), and so is a tracklet's first or last point when ``lone_gap`` or
-    more missed frames part it from the rest (growth took it in its widest gate).
+    more missed frames part it from the rest (growth took it in its widest gate). Feet: where
+    the near player's foot point is known (the pipeline's player stage; ``feet`` of
+    :func:`link_tracks`), a tracklet with ``feet_share`` of its points within ``feet_px`` of
+    it is no ball but a white shoe (compact, bright, moving smoothly with the player); the
+    ball passes the feet in a few frames. ``feet_px`` 0 turns this off.
     """
 
     max_speed: float = 0.2
@@ -335,6 +339,8 @@ class TrackConfig:
     gap_mean_score: float = 0.5
     gap_hole: int = 25
     lone_gap: int = 2
+    feet_px: float = 40.0
+    feet_share: float = 0.6
 
     def __post_init__(self) -> None:
         own = "TrackConfig"
@@ -359,6 +365,7 @@ class TrackConfig:
             "min_brief_score",
             "gap_seed_score",
             "gap_mean_score",
+            "feet_px",
         ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
@@ -370,6 +377,8 @@ class TrackConfig:
         _check_int(own, "bridge_gap", self.bridge_gap, 0)
         _check_int(own, "gap_hole", self.gap_hole, 0)
         _check_int(own, "lone_gap", self.lone_gap, 1)
+        if not (isinstance(self.feet_share, int | float) and 0 < self.feet_share <= 1):
+            raise ValueError(f"{own}.feet_share must be in (0, 1], got {self.feet_share!r}")
         _check_int(own, "min_detections", self.min_detections, 3)
         _check_int(own, "min_attached", self.min_attached, 3)
         _check_int(own, "attach_gap", self.attach_gap, 1)
@@ -1115,16 +1124,19 @@ def link_tracks(
     width: int,
     config: TrackConfig | None = None,
     camera: FloatArray | None = None,
+    feet: FloatArray | None = None,
 ) -> LinkResult:
     """Pick the ball among per-frame candidates over a whole video.
 
     ``cands`` F arrays (K_f, >= 3) of candidates (u, v, score, ...) in consecutive (distinct)
     frames; ``breaks`` (F,) True where a new shot starts (no tracklet spans it); ``width`` of
     the frame in px (pixel settings scale with it); ``camera`` (F, 2) the camera's movement
-    since each frame's shot began (FrameCandidates.camera; None: a still camera). A tracklet's
-    speed and path are measured against the scene (its points less the camera's movement), so
-    an edge that the camera carries across the frame (a net post, a sponsor's board) is not a
-    ball in flight however smoothly it moves. See the module docstring.
+    since each frame's shot began (FrameCandidates.camera; None: a still camera); ``feet``
+    (F, 2) the near player's foot point in px (NaN where unknown; None: not known at all; see
+    ``TrackConfig.feet_px``). A tracklet's speed and path are measured against the scene (its
+    points less the camera's movement), so an edge that the camera carries across the frame
+    (a net post, a sponsor's board) is not a ball in flight however smoothly it moves. See
+    the module docstring.
     """
     cfg = config or TrackConfig()
     F = len(cands)
@@ -1135,6 +1147,10 @@ def link_tracks(
     camera = np.asarray(camera, dtype=np.float64)
     if camera.shape != (F, 2) or not np.isfinite(camera).all():
         raise ValueError(f"camera must be finite with shape ({F}, 2), got {camera.shape}")
+    if feet is not None:
+        feet = np.asarray(feet, dtype=np.float64)
+        if feet.shape != (F, 2):
+            raise ValueError(f"feet must have shape ({F}, 2), got {feet.shape}")
     cands = [np.asarray(c, dtype=np.float64) for c in cands]
     for f, c in enumerate(cands):
         if c.ndim != 2 or c.shape[1] < 3 or not np.isfinite(c[:, :3]).all():
@@ -1164,13 +1180,25 @@ def link_tracks(
             claimed[f][i] = True
         tracklets.append(tr)
     tracklets += _attached(short, tracklets, claimed, segment, ref, cfg)
+    if feet is not None and cfg.feet_px > 0:
+        tracklets = [tr for tr in tracklets if not _at_feet(tr, feet, cfg.feet_px * ref, cfg)]
     chosen = _select(tracklets, F, cfg)
     extra = _gap_tracklets(chosen, cands, camera, claimed, segment, ref, cfg)
+    if extra and feet is not None and cfg.feet_px > 0:
+        extra = [tr for tr in extra if not _at_feet(tr, feet, cfg.feet_px * ref, cfg)]
     if extra:
         chosen = _select(tracklets + extra, F, cfg)
     result = _assemble(chosen, F, segment, ref, cfg)
     result.tracklets = chosen
     return result
+
+
+def _at_feet(tr: _Tracklet, feet: FloatArray, radius: float, cfg: TrackConfig) -> bool:
+    """Whether a tracklet keeps to a player's feet (``feet`` (F, 2) px per frame, NaN where
+    unknown): ``feet_share`` of its points within ``radius`` of them. A white shoe makes a
+    compact, smoothly moving blob; the ball passes the feet in a few frames, a shoe stays."""
+    d = np.hypot(*(np.asarray(tr.pts) - feet[tr.frames]).T)
+    return bool(np.mean(np.nan_to_num(d, nan=np.inf) <= radius) >= cfg.feet_share)
 
 
 def _gap_tracklets(
@@ -1796,7 +1824,9 @@ class BallTracker:
     player's blob of change, comes back as an extra, weaker candidate of that frame for the
     trajectory stage to take or leave;
     ``finish`` links the candidates of the whole video (:func:`link_tracks`) and rewrites those
-    columns, with the ball only on matchplay frames when the tracks say which those are.
+    columns, with the ball only on matchplay frames when the tracks say which those are, and
+    away from the near player's shoes when they hold his foot point (``player_u``,
+    ``player_v``: the pipeline's player stage).
     ``stats``: ``frames``, ``duplicate_frames``, ``cuts``, ``ball_detected`` (frames with a
     linked detection), ``ball_filled`` (gap frames filled), ``ball_outliers`` (dropped) and
     ``ball_lost`` (matchplay frames without a ball), ``redetected`` (candidates added by the
@@ -2034,8 +2064,11 @@ class BallTracker:
         out = tracks.copy()
         n = len(self._frames)
         frame_col = out["frame"].to_numpy(dtype=np.int64)
+        feet = None
+        if {"player_u", "player_v"} <= set(out.columns):
+            feet = out[["player_u", "player_v"]].to_numpy(dtype=np.float64)
         uv_all, vis_all, src_all = self.track_arrays(
-            out["matchplay"].to_numpy(dtype=bool) if "matchplay" in out else None, frame_col
+            out["matchplay"].to_numpy(dtype=bool) if "matchplay" in out else None, frame_col, feet
         )
         if n:
             out["ball_u"], out["ball_v"] = uv_all[:, 0], uv_all[:, 1]
@@ -2067,7 +2100,10 @@ class BallTracker:
         return self.finish(pd.DataFrame(rows))
 
     def track_arrays(
-        self, matchplay: NDArray[np.bool_] | None = None, frames: NDArray[np.int64] | None = None
+        self,
+        matchplay: NDArray[np.bool_] | None = None,
+        frames: NDArray[np.int64] | None = None,
+        feet: FloatArray | None = None,
     ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int8]]:
         """The linked track over the frames seen (or ``frames``, by index): ``uv`` (N, 2),
         ``visible`` (N,), ``source`` (N,) (0 none, 1 detected, 2 filled or repeated).
@@ -2099,8 +2135,10 @@ class BallTracker:
             breaks.append(brk or res.status == "cut")
             brk = False
         camera = np.array([self._results[pos[frames[r]]].camera for r in distinct]).reshape(-1, 2)
+        if feet is not None:
+            feet = np.asarray(feet, dtype=np.float64).reshape(N, 2)[distinct]
         link = link_tracks(
-            cands, np.asarray(breaks, bool), max(self._width, 16), self.config.track, camera
+            cands, np.asarray(breaks, bool), max(self._width, 16), self.config.track, camera, feet
         )
         uv = np.full((N, 2), np.nan)
         src = np.zeros(N, np.int8)
