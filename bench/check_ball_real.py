@@ -100,20 +100,10 @@ def pipeline_tracks(path: Path) -> pd.DataFrame:
     """The tracks of ``courtnav extract``'s frame stages (court, ball, near player) over the
     clip, every frame taken as matchplay (the matchplay filter keeps all of these clips'):
     the ball stage then also knows the near player's feet."""
-    from courtnav.extract.pipeline import ExtractConfig, default_frame_stages
+    from courtnav.extract.pipeline import ExtractConfig, default_frame_stages, run_frame_stages
 
     stages = default_frame_stages(ExtractConfig(oracle=("hits",)))
-    rows = []
-    for i, t, bgr in iter_frames(path):
-        row = {"frame": i, "t": t}
-        for stage in stages:
-            stage.update(i, t, bgr, row)
-        rows.append(row)
-    tracks = pd.DataFrame(rows)
-    tracks["matchplay"] = True
-    for stage in stages:
-        tracks = stage.finish(tracks)
-    return tracks
+    return run_frame_stages(iter_frames(path), stages)
 
 
 def sheets(real: Path, out: Path, step: int, pipeline: bool) -> None:

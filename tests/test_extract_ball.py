@@ -1014,20 +1014,11 @@ def test_with_the_player_stage_the_near_players_shoe_is_no_ball(real):
     moves below it; alone, the ball stage took the shoe (a long, strong tracklet), with the
     player stage's foot point it keeps to the ball (checked by eye, 5 px)."""
     from courtnav.extract.media import iter_frames
-    from courtnav.extract.pipeline import ExtractConfig, default_frame_stages
+    from courtnav.extract.pipeline import ExtractConfig, default_frame_stages, run_frame_stages
 
     clip = real / "tennis" / "clips" / "atp_vienna_b.mp4"
     stages = default_frame_stages(ExtractConfig(oracle=("hits",)))
-    rows = []
-    for i, t, bgr in iter_frames(clip):
-        row = {"frame": i, "t": t}
-        for stage in stages:
-            stage.update(i, t, bgr, row)
-        rows.append(row)
-    tracks = pd.DataFrame(rows)
-    tracks["matchplay"] = True
-    for stage in stages:
-        tracks = stage.finish(tracks)
+    tracks = run_frame_stages(iter_frames(clip), stages)
     uv = tracks[["ball_u", "ball_v"]].to_numpy()
     for frame, ball in ((306, (972.2, 378.7)), (312, (971.0, 367.2))):
         assert math.hypot(*(uv[frame] - ball)) <= 5.0, (frame, uv[frame])

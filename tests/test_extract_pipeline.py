@@ -13,7 +13,12 @@ from typer.testing import CliRunner
 from courtnav.cli.main import app
 from courtnav.data import default_canonical_camera, load_dataset
 from courtnav.errors import UserError
-from courtnav.extract.pipeline import ExtractConfig, extract_video, parse_oracle
+from courtnav.extract.pipeline import (
+    ExtractConfig,
+    extract_video,
+    parse_oracle,
+    run_frame_stages,
+)
 from courtnav.synth.writer import MatchSpec, write_match
 
 ORACLE = ("court", "ball", "player", "hits")
@@ -90,6 +95,31 @@ def test_missing_stage_is_a_clear_error(match):
 @pytest.mark.parametrize(("text", "expected"), [("", ()), ("court, ball", ("court", "ball"))])
 def test_parse_oracle(text, expected):
     assert parse_oracle(text) == expected
+
+
+def test_run_frame_stages_runs_each_stage_in_order_then_finishes_them():
+    class Stage:
+        def __init__(self, name):
+            self.name, self.seen = name, []
+
+        def update(self, index, t, bgr, row):
+            # A later stage reads what an earlier one wrote, as the player stage reads H.
+            row[self.name] = row.get("first", 0) + float(bgr.mean())
+            self.seen.append(index)
+
+        def finish(self, tracks):
+            assert tracks["matchplay"].all()
+            return tracks.assign(**{f"{self.name}_done": True})
+
+    frames = [(i, i / 25.0, np.full((4, 6, 3), i, np.uint8)) for i in range(5)]
+    first, second = Stage("first"), Stage("second")
+    tracks = run_frame_stages(iter(frames), [first, second])
+    assert first.seen == second.seen == list(range(5))
+    assert tracks["frame"].tolist() == list(range(5))
+    assert tracks["second"].tolist() == [2.0 * i for i in range(5)]
+    assert tracks["first_done"].all() and tracks["second_done"].all()
+    with pytest.raises(ValueError, match="no frame"):
+        run_frame_stages(iter([]), [first])
 
 
 def test_bad_config():

@@ -23,7 +23,7 @@ and episodes are cut on undistorted pixels so that they agree with the pinhole `
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -258,6 +258,28 @@ def default_frame_stages(config: ExtractConfig) -> list[FrameStage]:
 
         stages.append(PlayerTracker())
     return stages
+
+
+def run_frame_stages(
+    frames: Iterable[tuple[int, float, np.ndarray]], stages: Sequence[FrameStage]
+) -> pd.DataFrame:
+    """The tracks of ``stages`` (in order: court first) over ``frames`` ((index, t, bgr), as
+    `media.iter_frames` yields them), every frame taken as matchplay: what `extract_video`
+    does between decoding and episodes, without the matchplay filter, hits or timings. For
+    checking the frame stages together on clips known to be all matchplay."""
+    rows = []
+    for index, t, bgr in frames:
+        row: dict[str, Any] = {"frame": index, "t": t}
+        for stage in stages:
+            stage.update(index, t, bgr, row)
+        rows.append(row)
+    if not rows:
+        raise ValueError("frames holds no frame")
+    tracks = pd.DataFrame(rows)
+    tracks["matchplay"] = True
+    for stage in stages:
+        tracks = stage.finish(tracks)
+    return tracks
 
 
 def extract_video(
