@@ -21,6 +21,7 @@ from typing import Any, Literal
 import numpy as np
 
 from courtnav.errors import UserError
+from courtnav.files import atomic_write
 
 __all__ = ["load_weights", "metadata_json", "read_safetensors", "write_safetensors"]
 
@@ -76,8 +77,6 @@ def write_safetensors(
     """Write ``tensors`` (all numpy arrays, or all torch tensors) and string ``metadata`` to
     ``path`` as safetensors, atomically (a reader never sees half a file); returns ``path``.
     Its folder is made if missing."""
-    from courtnav.data.schema import atomic_write
-
     path = Path(path)
     # safetensors 0.8 writes an unreadable header for no tensors with metadata {}.
     meta = dict(metadata) if metadata else None

@@ -210,8 +210,8 @@ def events(
     """Find hits and bounces in a ball track: where the ball's image path breaks."""
     import pandas as pd
 
-    from courtnav.data.schema import atomic_write
     from courtnav.extract.ball_events import BallEventModel
+    from courtnav.files import atomic_write
 
     finder = BallEventModel.load(model)
     try:

@@ -1,4 +1,4 @@
-"""Column schemas of the dataset's Parquet files, and the atomic file I/O they share.
+"""Column schemas of the dataset's Parquet files, and their atomic reading and writing.
 
 The column lists come from :mod:`courtnav.extract.episodes`, which produces the tables, so the
 writer of a table and its readers cannot drift apart. Each column has a kind, stored as one
@@ -14,19 +14,17 @@ kind        Arrow type                    nulls
 ``H``       fixed_size_list<double>[9]    allowed (a frame without ``H``)
 ==========  ============================  ==================================
 
-Extra columns are allowed and kept. Every write goes to a temporary file beside the target
-that replaces it with ``os.replace`` only when complete, so a reader never sees half a file.
+Extra columns are allowed and kept. Every write goes through :mod:`courtnav.files`, so a
+reader never sees half a file (``atomic_write`` and ``atomic_write_json`` are re-exported).
 """
 
 from __future__ import annotations
 
 import json
-import os
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -41,6 +39,7 @@ from courtnav.extract.episodes import (
     TRACK_COLUMNS,
     stack_homographies,
 )
+from courtnav.files import atomic_write, atomic_write_json
 
 __all__ = [
     "EPISODES",
@@ -210,28 +209,6 @@ def read_table(path: Path, spec: TableSpec) -> pd.DataFrame:
         index = table.column_names.index("H")
         table = table.set_column(index, "H", table.column("H").cast(H_TYPE))
     return table.to_pandas()
-
-
-@contextmanager
-def atomic_write(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
-    """Open a temporary file beside ``path``; on success it replaces ``path`` atomically."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, mode) as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def atomic_write_json(path: Path, obj: Any) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
-    text = json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n"
-    with atomic_write(path) as handle:
-        handle.write(text)
 
 
 def read_json(path: Path) -> Any:

@@ -57,9 +57,9 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from courtnav import __version__
-from courtnav.data.schema import atomic_write_json
 from courtnav.data.windows import WindowConfig, WindowNormalizer, WindowSet
 from courtnav.errors import UserError
+from courtnav.files import atomic_write_json
 from courtnav.model_file import load_weights, read_safetensors, write_safetensors
 from courtnav.policy.train import Batch, TrainConfig, TrainLog, TrainProgress, run_training
 

@@ -1563,7 +1563,7 @@ def write_hit_clips(
         _write_wav(out / name, x, sample_rate)
         if progress is not None and ((index + 1) % 50 == 0 or index + 1 == len(order)):
             progress(index + 1, len(order))
-    from courtnav.data.schema import atomic_write
+    from courtnav.files import atomic_write
 
     with atomic_write(out / "labels.csv") as f:
         writer = csv.writer(f)

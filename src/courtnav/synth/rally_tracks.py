@@ -69,9 +69,9 @@ def write_rally_tracks(
 ) -> Path:
     """Write `n_tracks` synthetic match tracks of `duration_s` and their labels.csv to
     `out_dir`; returns `out_dir`. Deterministic per seed. Each track is written atomically
-    (`data.schema.atomic_write`), and labels.csv last, so a reader never sees labels
+    (`files.atomic_write`), and labels.csv last, so a reader never sees labels
     without their tracks; `progress` is called with (done, total) after each track."""
-    from courtnav.data.schema import atomic_write
+    from courtnav.files import atomic_write
     from courtnav.synth.rally import generate_match
 
     if isinstance(n_tracks, bool) or not isinstance(n_tracks, int) or n_tracks < 0:
