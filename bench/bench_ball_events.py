@@ -7,10 +7,8 @@ Scored over whole points (the ball bounced before a serve and picked up after a 
 included) and, as ``rally``, from 0.5 s before each point's first labelled event to 0.5 s
 after its last. Halves: ``even`` and ``odd`` points by file number.
 Real clips (``--clips``, with ``--real``): the shared ATP clips through the classic ball
-tracker, then the event finder, against the verified hits of `bench_hits.REAL_HITS` (audio
-time; the contact is seen in the frames 40-100 ms earlier, so a hit found between 220 ms
-before and 80 ms after it counts). The clips' other hits are not labelled: their precision
-cannot be scored, only the hits reported counted.
+tracker, then the event finder, against every hit marked in their frames
+(`real_events.REAL_EVENTS`), a reported hit counting within 100 ms of one.
 Synthetic: ``--synthetic N`` held-out simulated tracks (seeds 9000 up, never used in
 training), at 25, 30, 50 and 60 fps in turn.
 
@@ -86,13 +84,12 @@ def real(model: BallEventModel, root: Path, fps: float, tol: float) -> dict:
 
 
 def real_clips(model: BallEventModel, root: Path) -> dict:
-
-    from bench_hits import REAL_HITS
     from courtnav.extract.ball import BallTracker
     from courtnav.extract.media import iter_frames, probe
+    from real_events import REAL_EVENTS, score_hits
 
-    found_verified, n_verified, reported, clips = 0, 0, 0, {}
-    for name, hits in REAL_HITS.items():
+    reports = {}
+    for name in REAL_EVENTS:
         path = root / "tennis" / "clips" / f"{name}.mp4"
         info = probe(path)
         tracks = BallTracker().track(iter_frames(path))
@@ -100,16 +97,8 @@ def real_clips(model: BallEventModel, root: Path) -> dict:
         uv = np.where(seen[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=float), np.nan)
         events = model.find_events(tracks["t"].to_numpy(dtype=float), uv, info.height, info.width)
         found = events.loc[events["kind"] == "hit", "t"].to_numpy()
-        ok = [bool(np.any((found >= h - 0.22) & (found <= h + 0.08))) for h in hits]
-        found_verified += sum(ok)
-        n_verified += len(hits)
-        reported += len(found)
-        clips[name] = {"hits": np.round(found, 3).tolist(), "verified": hits, "found": ok}
-    return {
-        "verified_found": f"{found_verified} of {n_verified}",
-        "hits_reported": reported,
-        "clips": clips,
-    }
+        reports[name] = [(float(t), "picture") for t in found]
+    return score_hits(reports)
 
 
 def synthetic(model: BallEventModel, n: int, minutes: float, tol: float) -> dict:

@@ -9,11 +9,12 @@ hits), the ball track alone (`BallEventModel.find_events`' hits) and the fusion.
 seeds (6001-6003) and held-out seeds (7001-7012) are reported apart; `--sweep` scores a
 grid of fusion settings on the tuning seeds only (that is how the defaults were chosen).
 
-Real: the shared ATP clips, sound via `read_audio`, ball track via `BallTracker`, against
-`bench_hits.REAL_HITS` (audio time). A hit timed at the sound counts within +-40 ms of a
-verified hit; one timed by the ball track (picture time: broadcast sound lags the picture
-40-100 ms) within +-150 ms of the verified time less 70 ms (the middle of that lag).
-Matching is one to one, sound-timed hits first.
+Real: the shared ATP clips, sound via `read_audio`, ball track from `courtnav extract`'s
+court, ball and player stages (`check_ball_real.pipeline_tracks`), against every hit marked
+in their frames (`real_events`: a sound-timed hit counts from 50 ms before to 200 ms after
+the contact seen, since broadcast sound lags the picture; a ball-timed one within 100 ms),
+one to one. Reports at no marked hit are told apart by whether a marked bounce explains
+them.
 
 Run with::
 
@@ -40,7 +41,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_hits import REAL_HITS, SAMPLE_RATE, match_audio
+from bench_hits import SAMPLE_RATE, match_audio
 from courtnav.extract.ball_events import BallEventModel
 from courtnav.extract.event_match import evaluate_hits
 from courtnav.extract.hit_fusion import (
@@ -52,8 +53,6 @@ from courtnav.extract.hits import HitDetector
 
 TUNING = (6001, 6002, 6003)
 HELD_OUT = tuple(range(7001, 7013))
-BALL_LAG_S = 0.07  # a verified (audio-time) hit's picture contact is 40-100 ms earlier
-BALL_TOL_S = 0.15
 
 
 def synthetic_match(seed: int, duration: float, cache, detector, events_model) -> dict:
@@ -123,75 +122,36 @@ def sweep(matches: list[dict], base: FusionConfig) -> list[dict]:
     return sorted(rows, key=lambda r: -r["f1"])
 
 
-def _real_tracks(path: Path) -> tuple[pd.DataFrame, int, int]:
-    from courtnav.extract.ball import BallTracker
-    from courtnav.extract.media import iter_frames, probe
-
-    info = probe(path)
-    return BallTracker().track(iter_frames(path)), info.width, info.height
-
-
-def count_real(table: pd.DataFrame, verified: list[float]) -> int:
-    """Verified hits found: each (in time order) takes the nearest unused sound-timed hit
-    within +-40 ms, else the nearest unused ball-timed one (picture time) within
-    `BALL_TOL_S` of the verified time less `BALL_LAG_S`. Verified hits are a second or more
-    apart, so this greedy matching is one to one and the best there is."""
-    t = table["t"].to_numpy(dtype=np.float64)
-    by_ball = table["source"].to_numpy() == "ball"
-    used = np.zeros(len(t), dtype=bool)
-    found = 0
-    for h in verified:
-        for ball, centre, tol in ((False, h, 0.04), (True, h - BALL_LAG_S, BALL_TOL_S)):
-            free = np.flatnonzero(~used & (by_ball == ball) & (np.abs(t - centre) <= tol))
-            if free.size:
-                used[free[np.argmin(np.abs(t[free] - centre))]] = True
-                found += 1
-                break
-    return found
-
-
 def real(root: Path, detector, events_model, config: FusionConfig) -> dict:
-    from courtnav.extract.media import read_audio
+    from check_ball_real import pipeline_tracks
+    from courtnav.extract.media import probe, read_audio
+    from real_events import REAL_EVENTS, score_hits
 
-    totals = {k: [0, 0] for k in ("sound", "ball", "fused")}
-    clips = {}
-    for name, verified in REAL_HITS.items():
+    reports: dict[str, dict] = {"sound": {}, "ball": {}, "fused": {}}
+    for name in REAL_EVENTS:
         path = root / "tennis" / "clips" / f"{name}.mp4"
         if not path.is_file():
             continue
         x, rate = read_audio(path, detector.features.sample_rate, mono=True)
         sound_t, sound_p, threshold = detector.candidates(x, rate)
-        tracks, width, height = _real_tracks(path)
+        tracks, info = pipeline_tracks(path), probe(path)
         ok = tracks["ball_visible"].to_numpy(dtype=bool)
         uv = np.where(ok[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=float), np.nan)
         t = tracks["t"].to_numpy(dtype=np.float64)
-        ball = ball_candidates(events_model, t, uv, height, width)
-        found = events_model.find_events(t, uv, height, width)
-        ball_hits = found.loc[found["kind"] == "hit", "t"].to_numpy(dtype=np.float64)
+        ball = ball_candidates(events_model, t, uv, info.height, info.width)
+        found = events_model.find_events(t, uv, info.height, info.width)
         cfg = replace(config, sound_threshold=threshold)
         tables = {
             "sound": fuse_hit_table(sound_t, sound_p, ball, sound_only(cfg)),
-            "ball": pd.DataFrame({"t": ball_hits, "source": "ball"}),
+            "ball": pd.DataFrame({"t": found.loc[found["kind"] == "hit", "t"], "source": "ball"}),
             "fused": fuse_hit_table(sound_t, sound_p, ball, cfg),
         }
-        clips[name] = {"verified": verified}
         for k, table in tables.items():
-            n = count_real(table, verified)
-            totals[k][0] += n
-            totals[k][1] += len(table)
-            clips[name][k] = {
-                "found": [
-                    f"{t:.3f}{'' if s == 'sound' else ' (' + s + ')'}"
-                    for t, s in zip(table["t"], table["source"], strict=True)
-                ],
-                "verified_found": n,
-            }
-    n_verified = sum(len(v) for v in REAL_HITS.values())
-    return {
-        "clips": clips,
-        "verified_found_of": n_verified,
-        **{k: {"verified_found": v[0], "reported": v[1]} for k, v in totals.items()},
-    }
+            reports[k][name] = [
+                (float(t), "picture" if s == "ball" else "sound")
+                for t, s in zip(table["t"], table["source"], strict=True)
+            ]
+    return {k: score_hits(v) for k, v in reports.items()}
 
 
 def main() -> None:

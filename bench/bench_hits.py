@@ -6,8 +6,10 @@ with every layer and once with the hits alone, which tells which hits are audibl
 (`audible_hits`). F1 is given over all hits ("all") and over the audible ones ("audible":
 predictions at an inaudible hit count neither way). Renders are cached in `--cache` (.npy).
 
-Real: the shared ATP clips' original sound through `detect_file`, against the hits of
-`REAL_HITS` (audio time; each seen as a racket contact in the frames 40-100 ms earlier).
+Real: the shared ATP clips' original sound through `detect`, against every hit marked in
+their frames (`real_events.REAL_EVENTS`: 23 hits, 16 bounces), a sound-timed hit counting
+from 50 ms before to 200 ms after the contact seen (broadcast sound lags the picture).
+Reports at no marked hit are told apart by whether a marked bounce explains them.
 
 Run with::
 
@@ -46,17 +48,6 @@ from courtnav.extract.hits import (
 from courtnav.extract.media import read_audio
 
 SAMPLE_RATE = 48000
-
-# Racket hits in the shared ATP clips (audio time, s), checked against the frames.
-REAL_HITS = {
-    "atp_artlabss_3": [1.484, 2.09],
-    "atp_artlabss_4": [0.088, 0.745, 1.971, 3.572],
-    "atp_artlabss_5": [0.286, 2.074, 3.276],
-    "atp_artlabss_6": [],
-    "atp_artlabss_8": [0.625],
-    "atp_vienna_a": [],
-    "atp_vienna_b": [],
-}
 
 
 def match_audio(seed: int, duration: float, cache: Path | None):
@@ -144,25 +135,27 @@ def sweep(detector: HitDetector, seeds, duration, cache, thresholds, contrasts) 
 
 
 def real(detector: HitDetector, root: Path, threshold) -> dict:
-    out, tp, n_true, n_found = {}, 0, 0, 0
-    for name, hits in REAL_HITS.items():
+    from real_events import REAL_EVENTS, SOUND_EARLY_S, SOUND_LATE_S, event_times, score_hits
+
+    reports, p_at = {}, {}
+    for name in REAL_EVENTS:
         clip = root / "tennis" / "clips" / f"{name}.mp4"
         if not clip.is_file():
             continue
         x, rate = read_audio(clip, detector.features.sample_rate, mono=True)
         found = detector.detect(x, rate, threshold)
-        r = evaluate_hits(found, hits)
-        # How close a missed hit came: the highest P(hit) within the tolerance of each.
+        reports[name] = [(float(t), "sound") for t in found]
+        # How close a missed hit came: the highest P(hit) where its sound can be.
         times, p = detector.probabilities(x, rate)
-        p_at = [round(float(p[np.abs(times - t) <= 0.04].max(initial=0.0)), 3) for t in hits]
-        out[name] = {
-            "found": [round(float(t), 3) for t in found],
-            "verified": hits,
-            "p_at_verified": p_at,
-            "tp": r["tp"],
-        }
-        tp, n_true, n_found = tp + r["tp"], n_true + len(hits), n_found + len(found)
-    return {"clips": out, "verified_found": f"{tp} of {n_true}", "detections": n_found}
+        heard = [
+            (times >= t - SOUND_EARLY_S) & (times <= t + SOUND_LATE_S)
+            for t in event_times(name, "hit")
+        ]
+        p_at[name] = [round(float(p[w].max(initial=0.0)), 3) for w in heard]
+    out = score_hits(reports)
+    out["p_at_hits"] = p_at
+    out["found_at"] = {k: [round(t, 3) for t, _ in v] for k, v in reports.items()}
+    return out
 
 
 def main() -> None:
