@@ -188,6 +188,7 @@ def test_evaluate_rejects_bad_input(kwargs, match):
         (DetectorConfig, {"ball_hue_deg": (90.0, 40.0)}),
         (DetectorConfig, {"colour_weight": 2.0}),
         (DetectorConfig, {"max_area_px": float("nan")}),
+        (TrackConfig, {"gap_hole_s": float("inf")}),
         (TrackConfig, {"max_speed": 2.0}),
         (TrackConfig, {"max_gap": -1}),
         (TrackConfig, {"min_detections": 2}),
@@ -196,7 +197,7 @@ def test_evaluate_rejects_bad_input(kwargs, match):
         (TrackConfig, {"min_brief_score": -1.0}),
         (TrackConfig, {"gap_seed_score": -0.1}),
         (TrackConfig, {"gap_mean_score": float("nan")}),
-        (TrackConfig, {"gap_hole": -1}),
+        (TrackConfig, {"gap_hole_s": -1.0}),
         (TrackConfig, {"lone_gap": 0}),
         (DetectorConfig, {"duplicate_fraction": 1.5}),
         (TrackNetConfig, {"widths": (8, 8, 8)}),
@@ -239,6 +240,30 @@ def test_classic_detector_ignores_camera_drift_and_static_texture():
         d = np.hypot(*(r.cands[:, :2] - ball_path(20)[f]).T)
         assert d.min() < 1.5
         assert r.cands[np.argmin(d), 2] == r.cands[:, 2].max()
+
+
+def test_a_small_ball_is_not_crowded_out_by_the_larger_blobs_a_pan_leaves():
+    """In a pan the edges it leaves behind (stands, chairs, net posts) give hundreds of blobs
+    of change, most larger than the ball, packed together. The detector's first cut must not
+    rank by size alone, or the ball never reaches its candidates (real Rome clip, frames
+    96-111): it ranks by contrast, isolation, and size only up to a ball's."""
+    frames, _ = toy_video(20)
+    rng = np.random.default_rng(3)
+    det = ClassicDetector()
+    for f, frame in enumerate(frames):
+        img = frame.copy()
+        # 96 flickering 8x8 squares, 3 px apart, away from the ball's arc.
+        for r in range(8):
+            for c in range(12):
+                y, x = 200 + 11 * r, 400 + 11 * c
+                img[y : y + 8, x : x + 8] = rng.integers(0, 255, dtype=np.uint8)
+        res = det.detect(img)
+        if res.status != "ok":
+            continue
+        assert len(res.cands) == det.config.max_candidates  # the frame is full of change
+        d = np.hypot(*(res.cands[:, :2] - ball_path(20)[f]).T)
+        assert d.min() < 1.5, f
+        assert np.argmin(d) < 3  # among the best
 
 
 def test_hidden_ball_is_filled_along_the_trajectory():
@@ -630,8 +655,35 @@ def test_link_tracks_finds_a_weak_flight_between_a_hit_and_a_bounce(seed):
     assert (res.source[20:32] == 1).all()
     assert np.hypot(*(res.uv - path).T).max() < 1e-6
     # With the search of the holes off, they are lost.
-    off = link_tracks(cands, np.zeros(n, bool), 1280, TrackConfig(gap_hole=0))
+    off = link_tracks(cands, np.zeros(n, bool), 1280, TrackConfig(gap_hole_s=0.0))
     assert not off.visible[20:32].any()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_hole_search_reaches_as_far_in_time_at_any_frame_rate(seed):
+    """A weak flight of 30 frames between a hit and a bounce: 0.6 s at 50 distinct frames a
+    second (a 60 fps broadcast that repeats every 6th frame), searched; 1.2 s at 25, longer
+    than ``gap_hole_s`` (a ball unseen that long has left play), not searched."""
+    n = 80
+    f = np.arange(20, dtype=np.float64)
+    incoming = np.column_stack([300 + 6 * f, 500 - 8 * f + 0.2 * f**2])
+    g = np.arange(1.0, 31.0)  # frames 20..49, after the hit at frame 19
+    weak = incoming[-1] + np.column_stack([-5 * g, 3 * g + 0.1 * g**2])
+    h = np.arange(30.0)  # frames 50.., from the bounce at frame 50
+    bounce = incoming[-1] + np.array([-5 * 31, 3 * 31 + 0.1 * 31**2])
+    outgoing = bounce + np.column_stack([-5 * h, -9 * h + 0.2 * h**2])
+    path = np.vstack([incoming, weak, outgoing])
+    strong = path.copy()
+    strong[20:50] = np.nan
+    weak_only = np.full((n, 2), np.nan)
+    weak_only[20:50] = weak
+    cands = _tracks_cands([(strong, 2.5), (weak_only, 0.6)], n, np.random.default_rng(seed))
+    fast = link_tracks(cands, np.zeros(n, bool), 1280, frame_rate=50.0)
+    assert (fast.source[20:50] == 1).all()
+    slow = link_tracks(cands, np.zeros(n, bool), 1280, frame_rate=25.0)
+    assert not slow.visible[25:45].any()
+    with pytest.raises(ValueError, match="frame_rate"):
+        link_tracks(cands, np.zeros(n, bool), 1280, frame_rate=0.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -1105,7 +1157,8 @@ def test_redetect_splits_the_ball_from_the_blob_it_is_merged_into():
     for f, bgr in enumerate(frames):
         cands = det.detect(bgr).cands
         d = np.hypot(cands[:, 0] - truth[f, 0], cands[:, 1] - truth[f, 1])
-        if f < 18 or (len(d) and d.min() <= 4):
+        over_body = 260 + 2 * f <= truth[f, 0] <= 340 + 2 * f  # crossing_video's player
+        if f < 18 or not over_body or (len(d) and d.min() <= 4):
             continue
         # The ball is part of the player's blob of change: no candidate of its own.
         merged += 1

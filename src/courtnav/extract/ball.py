@@ -300,12 +300,14 @@ class TrackConfig:
     ``switch_cost``. Two chosen tracklets up to ``bridge_gap`` frames apart are joined along
     their fits where those meet (the top of a lob or a serve toss, where the ball hangs too
     still to be seen moving), dropping shorter tracklets chosen in between. Holes: the frames
-    between two chosen tracklets of a shot, at most ``gap_hole`` frames long, are searched
-    again with seeds of ``gap_seed_score`` and a mean of ``gap_mean_score``; a tracklet found
-    there is kept when it has ``min_detections`` points and meets a chosen one (as
-    ``min_attached`` ones do); ``gap_hole`` 0 turns the search off. Outliers: a point farther
-    than ``outlier_px`` + ``outlier_frac`` x speed from the fit of its neighbours is dropped
-    (and filled from the fit), and so is a tracklet's first or last point when ``lone_gap`` or
+    between two chosen tracklets of a shot, at most ``gap_hole_s`` seconds long (a ball
+    unseen for longer has left play; in distinct frames, so at the frame rate of the frames
+    that are not repeats), are searched again with seeds of ``gap_seed_score`` and a mean of
+    ``gap_mean_score``; a tracklet found there is kept when it has ``min_detections`` points
+    and meets a chosen one (as ``min_attached`` ones do); ``gap_hole_s`` 0 turns the search
+    off. Outliers: a point farther than ``outlier_px`` + ``outlier_frac`` x speed from the fit
+    of its neighbours is dropped (and filled from the fit), and so is a tracklet's first or last
+    point when ``lone_gap`` or
     more missed frames part it from the rest (growth took it in its widest gate). Feet: where
     the near player's foot point is known (the pipeline's player stage; ``feet`` of
     :func:`link_tracks`), a tracklet with ``feet_share`` of its points within ``feet_px`` of
@@ -337,7 +339,7 @@ class TrackConfig:
     outlier_frac: float = 0.1
     gap_seed_score: float = 0.3
     gap_mean_score: float = 0.5
-    gap_hole: int = 25
+    gap_hole_s: float = 1.0
     lone_gap: int = 2
     feet_px: float = 40.0
     feet_share: float = 0.6
@@ -365,6 +367,7 @@ class TrackConfig:
             "min_brief_score",
             "gap_seed_score",
             "gap_mean_score",
+            "gap_hole_s",
             "feet_px",
         ):
             value = getattr(self, name)
@@ -375,7 +378,6 @@ class TrackConfig:
         _check_int(own, "fit_window", self.fit_window, 3)
         _check_int(own, "max_gap", self.max_gap, 0)
         _check_int(own, "bridge_gap", self.bridge_gap, 0)
-        _check_int(own, "gap_hole", self.gap_hole, 0)
         _check_int(own, "lone_gap", self.lone_gap, 1)
         if not (isinstance(self.feet_share, int | float) and 0 < self.feet_share <= 1):
             raise ValueError(f"{own}.feet_share must be in (0, 1], got {self.feet_share!r}")
@@ -816,15 +818,29 @@ class ClassicDetector:
             return np.zeros((0, N_CAND))
         peak, com = _blob_peaks(change, labels, n)
         peak, com = peak[ids], com[ids]
-        # A first cut on contrast x sqrt(area) keeps the per-candidate work bounded on a
-        # frame full of noise.
-        first = np.argsort(-peak * np.sqrt(area[ids - 1]))[: 2 * cfg.max_candidates]
-        ids, peak, com = ids[first], peak[first], com[first]
+        clutter = _clutter(mask, stats[ids - 1], area[ids - 1])
+        # A first cut keeps the per-candidate work bounded on a frame full of change: the blobs
+        # of most contrast x sqrt(area), and as many again by the score's cheap terms
+        # (contrast, nothing else changing around the blob) with the size counted only up to a
+        # ball's. In a pan the edges it leaves behind are larger than the ball and packed
+        # together, and crowded the ball out of the first alone (real Rome clip, frames
+        # 96-111).
+        size = area[ids - 1]
+        k = 2 * cfg.max_candidates
+        first = np.argsort(-peak * np.sqrt(size))[:k]
+        ball_size = (0.5 * cfg.max_thickness_px * ref * scale) ** 2
+        cheap = (
+            np.minimum(peak / (3.0 * cfg.min_contrast), 2.0)
+            * np.clip(1.0 - 8.0 * clutter, 0.0, 1.0)
+            * np.sqrt(np.minimum(size, ball_size))
+        )
+        small = np.argsort(-cheap, kind="stable")[:k]
+        pool = np.union1d(first, small)
+        ids, peak, com, clutter = ids[pool], peak[pool], com[pool], clutter[pool]
         a = area[ids - 1]
         box = stats[ids - 1]
         fill, thick = _shape(labels, box, ids)
         thick /= scale
-        clutter = _clutter(mask, box, a)
         # Work pixel centres -> full-res pixel centres (both origin at the first pixel centre).
         uv = (com + 0.5) / scale - 0.5
         colour = colour_score(bgr, uv, cfg, background)
@@ -1125,6 +1141,7 @@ def link_tracks(
     config: TrackConfig | None = None,
     camera: FloatArray | None = None,
     feet: FloatArray | None = None,
+    frame_rate: float = 25.0,
 ) -> LinkResult:
     """Pick the ball among per-frame candidates over a whole video.
 
@@ -1133,7 +1150,9 @@ def link_tracks(
     the frame in px (pixel settings scale with it); ``camera`` (F, 2) the camera's movement
     since each frame's shot began (FrameCandidates.camera; None: a still camera); ``feet``
     (F, 2) the near player's foot point in px (NaN where unknown; None: not known at all; see
-    ``TrackConfig.feet_px``). A tracklet's speed and path are measured against the scene (its
+    ``TrackConfig.feet_px``); ``frame_rate`` the candidates' frames per second (distinct
+    frames: repeats left out), which turns ``TrackConfig.gap_hole_s`` into frames. A
+    tracklet's speed and path are measured against the scene (its
     points less the camera's movement), so an edge that the camera carries across the frame
     (a net post, a sponsor's board) is not a ball in flight however smoothly it moves. See
     the module docstring.
@@ -1151,6 +1170,8 @@ def link_tracks(
         feet = np.asarray(feet, dtype=np.float64)
         if feet.shape != (F, 2):
             raise ValueError(f"feet must have shape ({F}, 2), got {feet.shape}")
+    if not (isinstance(frame_rate, int | float) and math.isfinite(frame_rate) and frame_rate > 0):
+        raise ValueError(f"frame_rate must be a number > 0, got {frame_rate!r}")
     cands = [np.asarray(c, dtype=np.float64) for c in cands]
     for f, c in enumerate(cands):
         if c.ndim != 2 or c.shape[1] < 3 or not np.isfinite(c[:, :3]).all():
@@ -1183,7 +1204,8 @@ def link_tracks(
     if feet is not None and cfg.feet_px > 0:
         tracklets = [tr for tr in tracklets if not _at_feet(tr, feet, cfg.feet_px * ref, cfg)]
     chosen = _select(tracklets, F, cfg)
-    extra = _gap_tracklets(chosen, cands, camera, claimed, segment, ref, cfg)
+    hole = int(round(cfg.gap_hole_s * frame_rate))
+    extra = _gap_tracklets(chosen, cands, camera, claimed, segment, ref, cfg, hole)
     if extra and feet is not None and cfg.feet_px > 0:
         extra = [tr for tr in extra if not _at_feet(tr, feet, cfg.feet_px * ref, cfg)]
     if extra:
@@ -1209,6 +1231,7 @@ def _gap_tracklets(
     segment: NDArray,
     ref: float,
     cfg: TrackConfig,
+    hole: int,
 ) -> list[_Tracklet]:
     """Tracklets of weak candidates in the frames that no chosen tracklet spans, kept only
     where they meet a chosen one (:func:`_meet`). Beside a player (the far one's body behind
@@ -1223,12 +1246,12 @@ def _gap_tracklets(
     spanned = np.zeros(F, bool)
     for tr in chosen:
         spanned[tr.start : tr.end + 1] = True
-    # Holes inside a rally only: between two chosen tracklets of one shot, at most
-    # ``gap_hole`` frames long (a ball unseen for longer has left play).
+    # Holes inside a rally only: between two chosen tracklets of one shot, at most ``hole``
+    # frames long (a ball unseen for longer has left play).
     inside = np.zeros(F, bool)
     ends = sorted((tr.start, tr.end) for tr in chosen)
     for (_, a), (b, _) in zip(ends[:-1], ends[1:], strict=True):
-        if 1 < b - a <= cfg.gap_hole + 1 and segment[a] == segment[b]:
+        if 1 < b - a <= hole + 1 and segment[a] == segment[b]:
             inside[a + 1 : b] = True
     inside &= ~spanned
     if not inside.any():
@@ -1843,6 +1866,7 @@ class BallTracker:
 
     def _reset(self) -> None:
         self._frames: list[int] = []
+        self._times: list[float] = []
         self._results: list[FrameCandidates] = []
         self._own: list[FloatArray] = []
         self._width = 0
@@ -1873,6 +1897,7 @@ class BallTracker:
     def update(self, frame_index: int, t: float, bgr: NDArray[np.uint8], row: dict) -> None:
         res = self.detector.detect(bgr)
         self._frames.append(int(frame_index))
+        self._times.append(float(t))
         self._results.append(res)
         # The detector's own candidates, which the online tracks follow (not each other's
         # re-detections, added to the results).
@@ -2135,10 +2160,23 @@ class BallTracker:
             breaks.append(brk or res.status == "cut")
             brk = False
         camera = np.array([self._results[pos[frames[r]]].camera for r in distinct]).reshape(-1, 2)
+        # Distinct frames per second: a clip whose every 6th frame repeats at 60 fps has 50.
+        steps = np.diff(np.array([self._times[pos[frames[r]]] for r in distinct]))
+        steps = steps[steps > 0]
+        if len(steps):  # the mean step, leaving out the jumps over cutaways
+            rate = 1.0 / float(np.mean(steps[steps <= 3.0 * np.median(steps)]))
+        else:
+            rate = 25.0
         if feet is not None:
             feet = np.asarray(feet, dtype=np.float64).reshape(N, 2)[distinct]
         link = link_tracks(
-            cands, np.asarray(breaks, bool), max(self._width, 16), self.config.track, camera, feet
+            cands,
+            np.asarray(breaks, bool),
+            max(self._width, 16),
+            self.config.track,
+            camera,
+            feet,
+            rate,
         )
         uv = np.full((N, 2), np.nan)
         src = np.zeros(N, np.int8)
