@@ -153,6 +153,8 @@ def wide(out: Path, real: Path, tile_ids: list[int]) -> None:
 
 
 def read_labels(path: Path) -> dict[int, str]:
+    if not path.is_file():
+        raise SystemExit(f"{path}: no such labels file")
     labels = {}
     for number, line in enumerate(path.read_text().splitlines(), 1):
         line = line.split("#")[0].strip()

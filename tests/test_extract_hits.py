@@ -652,8 +652,8 @@ def test_real_broadcasts_get_no_flood_of_detections(real, synthetic_model):
 @pytest.mark.real
 @pytest.mark.xfail(
     reason="open gap, measured: the detector trained on synthetic clips (AAC-coded, with "
-    "ClipVariety) finds 0 of these 4 clear real hits (P(hit) 0.02, 0.10, 0.05, 0.28) and 0 "
-    "of the 10 verified in bench/bench_hits.py; strict, so closing the gap fails this "
+    "ClipVariety) finds 0 of these 4 clear real hits (P(hit) 0.02, 0.10, 0.05, 0.28) and 2 "
+    "of the 23 marked in bench/real_events.py; strict, so closing the gap fails this "
     "marker and it must then become a plain test",
     strict=True,
 )
