@@ -629,24 +629,37 @@ def test_link_tracks_bridges_past_a_bounce_inside_the_fit():
     assert np.hypot(*(res.uv[24:32] - ball[24:32]).T).max() < 0.5
 
 
+def _hit_weak_bounce(start, incoming, weak, outgoing, n_weak: int, n_out: int):
+    """A flight of 20 frames from ``start`` (px), a hit, ``n_weak`` frames of weak blobs, a
+    bounce, and ``n_out`` frames after it; each piece ``((vx, vy), ay)`` in px per frame
+    (squared). Returns (path, strong, weak_only), each (20 + n_weak + n_out, 2): the whole
+    path, the path with the weak stretch NaN, and the weak stretch alone."""
+    (vx, vy), ay = incoming
+    f = np.arange(20, dtype=np.float64)
+    before = np.asarray(start, dtype=np.float64) + np.column_stack([vx * f, vy * f + ay * f**2])
+    (wx, wy), wy2 = weak
+    g = np.arange(1.0, n_weak + 2)  # the weak frames, then the bounce
+    after_hit = before[-1] + np.column_stack([wx * g, wy * g + wy2 * g**2])
+    (ox, oy), oy2 = outgoing
+    h = np.arange(float(n_out))
+    after_bounce = after_hit[-1] + np.column_stack([ox * h, oy * h + oy2 * h**2])
+    path = np.vstack([before, after_hit[:-1], after_bounce])
+    strong = path.copy()
+    strong[20 : 20 + n_weak] = np.nan
+    weak_only = np.full_like(path, np.nan)
+    weak_only[20 : 20 + n_weak] = after_hit[:-1]
+    return path, strong, weak_only
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_link_tracks_finds_a_weak_flight_between_a_hit_and_a_bounce(seed):
     """Twelve frames of weak blobs (score 0.6: a ball beside a player, too cluttered to seed a
     tracklet) between a hit and a bounce are found because they lead into the flight after the
     bounce; the same weak flight elsewhere in the frame, meeting nothing, is not."""
     n = 60
-    f = np.arange(20, dtype=np.float64)
-    incoming = np.column_stack([200 + 10 * f, 500 - 12 * f + 0.3 * f**2])
-    g = np.arange(1.0, 13.0)  # frames 20..31, after the hit at frame 19
-    weak = incoming[-1] + np.column_stack([-9 * g, 6 * g + 0.4 * g**2])
-    h = np.arange(28.0)  # frames 32.., from the bounce at frame 32
-    bounce = incoming[-1] + np.array([-9 * 13, 6 * 13 + 0.4 * 13**2])
-    outgoing = bounce + np.column_stack([-9 * h, -14 * h + 0.4 * h**2])
-    path = np.vstack([incoming, weak, outgoing])
-    strong = path.copy()
-    strong[20:32] = np.nan
-    weak_only = np.full((n, 2), np.nan)
-    weak_only[20:32] = weak
+    path, strong, weak_only = _hit_weak_bounce(
+        (200, 500), ((10, -12), 0.3), ((-9, 6), 0.4), ((-9, -14), 0.4), 12, 28
+    )
     decoy = weak_only + (500.0, -250.0)
     cands = _tracks_cands(
         [(strong, 2.5), (weak_only, 0.6), (decoy, 0.6)], n, np.random.default_rng(seed)
@@ -665,18 +678,9 @@ def test_the_hole_search_reaches_as_far_in_time_at_any_frame_rate(seed):
     second (a 60 fps broadcast that repeats every 6th frame), searched; 1.2 s at 25, longer
     than ``gap_hole_s`` (a ball unseen that long has left play), not searched."""
     n = 80
-    f = np.arange(20, dtype=np.float64)
-    incoming = np.column_stack([300 + 6 * f, 500 - 8 * f + 0.2 * f**2])
-    g = np.arange(1.0, 31.0)  # frames 20..49, after the hit at frame 19
-    weak = incoming[-1] + np.column_stack([-5 * g, 3 * g + 0.1 * g**2])
-    h = np.arange(30.0)  # frames 50.., from the bounce at frame 50
-    bounce = incoming[-1] + np.array([-5 * 31, 3 * 31 + 0.1 * 31**2])
-    outgoing = bounce + np.column_stack([-5 * h, -9 * h + 0.2 * h**2])
-    path = np.vstack([incoming, weak, outgoing])
-    strong = path.copy()
-    strong[20:50] = np.nan
-    weak_only = np.full((n, 2), np.nan)
-    weak_only[20:50] = weak
+    _, strong, weak_only = _hit_weak_bounce(
+        (300, 500), ((6, -8), 0.2), ((-5, 3), 0.1), ((-5, -9), 0.2), 30, 30
+    )
     cands = _tracks_cands([(strong, 2.5), (weak_only, 0.6)], n, np.random.default_rng(seed))
     fast = link_tracks(cands, np.zeros(n, bool), 1280, frame_rate=50.0)
     assert (fast.source[20:50] == 1).all()
