@@ -277,6 +277,34 @@ def test_hidden_ball_is_filled_along_the_trajectory():
     assert tracker.stats["ball_filled"] >= 3
 
 
+@pytest.mark.parametrize("fps, repeat_every, expected", [(25.0, 0, 25.0), (60.0, 6, 50.0)])
+def test_the_trajectory_stage_gets_the_rate_of_distinct_frames(
+    monkeypatch, fps, repeat_every, expected
+):
+    """The hole search is in seconds, so the ball stage tells the trajectory stage how many
+    distinct frames a second it has: a 60 fps clip that repeats every 6th frame has 50. The
+    jump over a cutaway (frames 20-29 not matchplay) does not count."""
+    import courtnav.extract.ball as ball_module
+
+    seen = {}
+    real_link = ball_module.link_tracks
+
+    def spy(*args, **kwargs):
+        seen["rate"] = args[6] if len(args) > 6 else kwargs["frame_rate"]
+        return real_link(*args, **kwargs)
+
+    monkeypatch.setattr(ball_module, "link_tracks", spy)
+    frames, _ = toy_video(42, repeat_every=repeat_every)
+    tracker = BallTracker()
+    rows = []
+    for i, bgr in enumerate(frames):
+        row = {"frame": i, "t": i / fps, "matchplay": not 20 <= i < 30}
+        tracker.update(i, i / fps, bgr, row)
+        rows.append(row)
+    tracker.finish(pd.DataFrame(rows))
+    assert seen["rate"] == pytest.approx(expected, rel=0.05)  # not 60, nor 25
+
+
 def test_repeated_frames_copy_the_frame_they_repeat():
     frames, _ = toy_video(42, repeat_every=6)
     tracker = BallTracker()
