@@ -1152,10 +1152,9 @@ def link_tracks(
     (F, 2) the near player's foot point in px (NaN where unknown; None: not known at all; see
     ``TrackConfig.feet_px``); ``frame_rate`` the candidates' frames per second (distinct
     frames: repeats left out), which turns ``TrackConfig.gap_hole_s`` into frames. A
-    tracklet's speed and path are measured against the scene (its
-    points less the camera's movement), so an edge that the camera carries across the frame
-    (a net post, a sponsor's board) is not a ball in flight however smoothly it moves. See
-    the module docstring.
+    tracklet's speed and path are measured against the scene (its points less the camera's
+    movement), so an edge that the camera carries across the frame (a net post, a sponsor's
+    board) is not a ball in flight however smoothly it moves. See the module docstring.
     """
     cfg = config or TrackConfig()
     F = len(cands)
