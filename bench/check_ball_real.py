@@ -131,11 +131,24 @@ def sheets(real: Path, out: Path, step: int, pipeline: bool) -> None:
 def wide(out: Path, real: Path, tile_ids: list[int]) -> None:
     """640x360 views of the frames of ``tile_ids`` around the tile, three to a row."""
     tiles = json.loads((out / "tiles.json").read_text())
+    bad = [k for k in tile_ids if not 0 <= k < len(tiles)]
+    if bad:
+        raise SystemExit(f"{out / 'tiles.json'}: no tiles {bad} (it has 0-{len(tiles) - 1})")
+    # Each clip decoded once, for all of its tiles asked for.
+    wanted: dict[str, set[int]] = defaultdict(set)
+    for k in tile_ids:
+        wanted[tiles[k]["clip"]].add(tiles[k]["frame"])
+    frames = {}
+    for clip, numbers in wanted.items():
+        for i, _, bgr in iter_frames(real / "tennis" / "clips" / f"{clip}.mp4"):
+            if i in numbers:
+                frames[clip, i] = bgr
+            if i >= max(numbers):
+                break
     images = []
     for k in tile_ids:
         tile = tiles[k]
-        path = real / "tennis" / "clips" / f"{tile['clip']}.mp4"
-        bgr = next(b for i, _, b in iter_frames(path) if i == tile["frame"])
+        bgr = frames[tile["clip"], tile["frame"]]
         h, w = bgr.shape[:2]
         u, v = int(tile["u"]), int(tile["v"])
         x0, y0 = min(max(u - 320, 0), w - 640), min(max(v - 180, 0), h - 360)
