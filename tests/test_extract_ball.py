@@ -556,6 +556,22 @@ def test_link_tracks_removes_an_outlier():
     assert (res.source[np.arange(30) != 15] == 1).all()
 
 
+@pytest.mark.parametrize(("bounce", "rest"), [(20.45, 0.6), (20.5, 0.7), (20.55, 0.9)])
+def test_link_tracks_keeps_the_last_point_before_a_bounce(bounce, rest):
+    """A far-court ball falls ever faster to a bounce at frame ``bounce``; growth takes the
+    one frame seen after it, which leaves the fit. That point bends the fit of the last one
+    before the bounce, so both were dropped; the last one is now judged again without it
+    (render s901, frames 227-228)."""
+    f = np.arange(24.0)
+    path = np.column_stack([600 + 1.5 * f, 100 + 0.15 * f**2])
+    at_bounce = 100 + 0.15 * bounce**2
+    path[21, 1] = at_bounce - rest * 0.3 * bounce * (21 - bounce)  # rising again
+    path[22:] = np.nan  # hidden by the far player
+    res = link_tracks(_cands(path, np.random.default_rng(0)), np.zeros(24, bool), 1280)
+    assert (res.source[:21] == 1).all()
+    assert np.hypot(*(res.uv[20] - path[20])) < 0.5
+
+
 def test_link_tracks_does_not_cross_a_break():
     rng = np.random.default_rng(5)
     path = 2 * ball_path(40)

@@ -1786,29 +1786,49 @@ def _local_fit(frames: FloatArray, pts: FloatArray, at: NDArray, window: int) ->
     return out
 
 
+def _misfit(
+    frames: FloatArray,
+    pts: FloatArray,
+    kept: NDArray,
+    i: int,
+    ref: float,
+    cfg: TrackConfig,
+    loose_ends: bool = True,
+) -> float:
+    """How far point ``i`` lies from the quadratic fit of its ``fit_window - 1`` nearest
+    ``kept`` neighbours (indices, ``i`` not among them), in outlier limits: over 1 is off.
+    With ``loose_ends`` the limit is doubled where the fit is extrapolated (all neighbours on
+    one side), as such fits are looser than interpolated ones."""
+    idx = np.sort(kept[np.argsort(np.abs(kept - i), kind="stable")[: cfg.fit_window - 1]])
+    pred = _quadratic_predict(frames[idx], pts[idx], frames[i : i + 1])[0]
+    near = idx[np.argsort(np.abs(idx - i), kind="stable")[:2]]
+    speed = float(np.hypot(*(pts[near[0]] - pts[near[1]]))) / max(
+        abs(frames[near[0]] - frames[near[1]]), 1.0
+    )
+    limit = cfg.outlier_px * ref + cfg.outlier_frac * speed
+    if loose_ends and (idx[0] > i or idx[-1] < i):
+        limit *= 2.0
+    return float(np.hypot(*(pts[i] - pred))) / limit
+
+
 def _inliers(frames: FloatArray, pts: FloatArray, ref: float, cfg: TrackConfig) -> NDArray:
     """Points within ``outlier_px + outlier_frac x speed`` of the quadratic fit of their
     ``fit_window - 1`` nearest neighbours in the tracklet (the point itself left out; one-sided
-    at the ends, so a bad last point before a bounce is caught too)."""
+    at the ends, so a bad last point before a bounce is caught too). A bad point bends the
+    fits of the points beside it, so each point this drops is judged again by the fit of its
+    nearest kept neighbours alone, and kept when that fits it within the plain limit, not
+    doubled at the ends (junk that growth took past the ball's end stays out): the last point
+    before a bounce, beside a first one after it that growth took."""
     n = len(frames)
     keep = np.ones(n, bool)
     if n < cfg.fit_window:
         return keep
     order = np.arange(n)
-    for i in range(n):
-        others = np.delete(order, i)
-        idx = np.sort(others[np.argsort(np.abs(others - i), kind="stable")[: cfg.fit_window - 1]])
-        pred = _quadratic_predict(frames[idx], pts[idx], frames[i : i + 1])[0]
-        near = idx[np.argsort(np.abs(idx - i), kind="stable")[:2]]
-        speed = float(np.hypot(*(pts[near[0]] - pts[near[1]]))) / max(
-            abs(frames[near[0]] - frames[near[1]]), 1.0
-        )
-        limit = cfg.outlier_px * ref + cfg.outlier_frac * speed
-        # Extrapolated (all neighbours on one side) fits are looser than interpolated ones.
-        if idx[0] > i or idx[-1] < i:
-            limit *= 2.0
-        if np.hypot(*(pts[i] - pred)) > limit:
-            keep[i] = False
+    keep = np.array([_misfit(frames, pts, np.delete(order, i), i, ref, cfg) <= 1.0 for i in order])
+    kept = order[keep]
+    if len(kept) >= cfg.fit_window - 1:
+        for i in order[~keep]:
+            keep[i] = _misfit(frames, pts, kept, int(i), ref, cfg, loose_ends=False) <= 1.0
     return keep
 
 
