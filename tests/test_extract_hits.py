@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import soundfile as sf
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import signal
 from typer.testing import CliRunner
 
 from courtnav.cli.hits import app
@@ -124,6 +126,8 @@ def tiny(clean_clips) -> HitDetector:
         (HitTrainConfig, {"val_fraction": 0.6}, "val_fraction"),
         (HitTrainConfig, {"negative_gap_frames": 1}, "negative_gap_frames"),
         (HitTrainConfig, {"negative_weight": 0.0}, "negative_weight"),
+        (HitTrainConfig, {"adapt_weight": -0.1}, "adapt_weight"),
+        (HitTrainConfig, {"adapt_windows": 0}, "adapt_windows"),
     ],
 )
 def test_configs_validate(cls, kwargs, match):
@@ -303,6 +307,24 @@ def test_train_reports_progress(few_clips):
     )
     assert [s[:2] for s in seen] == [(1, 2), (2, 2)]
     assert all(np.isfinite(s[2]) and np.isfinite(s[3]) for s in seen)
+
+
+def test_train_adapts_to_broadcast_sound(few_clips):
+    quick = HitTrainConfig(epochs=2, augment_copies=1, mix_copies=0, overlay_copies=0, seed=5)
+    x, _, _ = clean_track(21, duration=5.0)
+    dull = signal.sosfilt(signal.butter(2, 3000, fs=SR, output="sos"), x).astype(np.float32)
+    plain = HitDetector.train(few_clips, training=quick)
+    adapted = HitDetector.train(
+        few_clips, training=replace(quick, adapt_windows=300), adapt_to=[(dull, SR)]
+    )
+    info = adapted.info["adapted"]
+    assert info["tracks"] == 1 and info["seconds"] == pytest.approx(5.0, abs=0.01)
+    assert info["windows"] == 300  # the limit: a 5 s track has some 490
+    # The same clips were held out for validation as without adaptation.
+    assert adapted.info["val_windows"] == plain.info["val_windows"]
+    assert "adapted" not in plain.info
+    with pytest.raises(UserError, match="shorter than one window"):
+        HitDetector.train(few_clips, training=quick, adapt_to=[(dull[:500], SR)])
 
 
 def test_train_needs_both_labels(tmp_path, clean_clips):
@@ -525,6 +547,19 @@ def test_cli_train(few_clips, tmp_path):
     assert HitDetector.load(model).info["training"]["seed"] == 4
     res = CliRunner().invoke(app, ["train", str(tmp_path / "absent"), "--out", str(model)])
     assert isinstance(res.exception, UserError)
+
+
+def test_cli_train_adapts_to_a_video(few_clips, tmp_path):
+    video = write_rally_video(tmp_path / "rally.mp4", clean_track(22, duration=3.0)[0])
+    model = tmp_path / "hits.safetensors"
+    args = ["train", str(few_clips), "--out", str(model), "--epochs", "1", "--json"]
+    res = CliRunner().invoke(app, [*args, "--adapt", str(video)])
+    assert res.exit_code == 0, res.output
+    adapted = json.loads(res.stdout.strip().splitlines()[-1])["adapted"]
+    assert adapted["tracks"] == 1 and adapted["seconds"] == pytest.approx(3.0, abs=0.1)
+    assert HitDetector.load(model).info["adapted"] == adapted
+    res = CliRunner().invoke(app, [*args, "--adapt", str(tmp_path / "absent.mp4")])
+    assert isinstance(res.exception, UserError) and "absent.mp4" in str(res.exception)
 
 
 def test_cli_detect(tiny, tmp_path):

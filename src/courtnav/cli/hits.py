@@ -25,13 +25,27 @@ def train(
     out: Path = typer.Option(..., "--out", help="Model file to write (.safetensors)."),
     epochs: int = typer.Option(30, min=1, max=1000, help="Training epochs."),
     seed: int = typer.Option(0, min=0, help="Seed: the same seed and clips give the same model."),
+    adapt: list[Path] = typer.Option(
+        [],
+        "--adapt",
+        help="A broadcast video (or audio file) whose sound to adapt the detector to, no "
+        "labels needed: the videos you will extract. Repeat for more. Synthetic clips alone "
+        "give a detector that hears few real hits.",
+    ),
+    adapt_weight: float = typer.Option(
+        0.3, min=0.0, max=10.0, help="Weight of the adaptation (0: none)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary instead of text."),
 ) -> None:
     """Train the hit detector on CLIPS_DIR and save it to OUT."""
-    from courtnav.extract.hits import HitDetector, HitTrainConfig
+    from courtnav.extract.hits import HitDetector, HitFeatureConfig, HitTrainConfig
+    from courtnav.extract.media import read_audio
 
     if out.exists() and out.is_dir():
         raise UserError(f"{out}: is a directory; give a model file path")
+    rate = HitFeatureConfig().sample_rate
+    # Read first, so that an unreadable video fails before the long part.
+    adapt_to = [read_audio(path, rate, mono=True) for path in adapt]
     console = Console(stderr=True)
     with Progress(
         TextColumn("{task.description}"),
@@ -65,9 +79,10 @@ def train(
 
         detector = HitDetector.train(
             clips_dir,
-            training=HitTrainConfig(epochs=epochs, seed=seed),
+            training=HitTrainConfig(epochs=epochs, seed=seed, adapt_weight=adapt_weight),
             progress=tick,
             context_progress=context_tick,
+            adapt_to=adapt_to,
         )
     detector.save(out)
     info = detector.info
@@ -81,6 +96,7 @@ def train(
         "val_accuracy": round(info["val_accuracy"], 4),
         "val_hit_recall": round(info["val_hit_recall"], 4),
         "context": info.get("context"),
+        "adapted": info.get("adapted"),
     }
     if as_json:
         typer.echo(json.dumps(summary))
@@ -90,6 +106,13 @@ def train(
             f"val accuracy {summary['val_accuracy']:.1%}, "
             f"hit recall {summary['val_hit_recall']:.1%}"
         )
+        adapted = summary["adapted"]
+        if adapted is not None:
+            typer.echo(
+                f"adapted to {adapted['seconds']:.0f} s of broadcast sound in "
+                f"{adapted['tracks']} files ({adapted['windows']} windows; domain loss "
+                f"{adapted['last_domain_loss']:.3f}, 0.693 when it cannot tell them apart)"
+            )
         context = summary["context"]
         if context is None:
             typer.echo(f"no rally context: {clips_dir}/rallies has no labels.csv")

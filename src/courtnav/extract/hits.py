@@ -63,6 +63,12 @@ from torch import nn
 
 from courtnav.errors import UserError
 from courtnav.extract.event_match import evaluate_hits
+from courtnav.extract.hit_adapt import (
+    DomainHead,
+    adversarial_weight,
+    broadcast_centres,
+    reverse_gradient,
+)
 from courtnav.extract.hit_context import (
     ContextConfig,
     RallyContext,
@@ -251,6 +257,8 @@ class HitTrainConfig:
     jitter_frames: int = 1
     negative_gap_frames: int = 4
     seed: int = 0
+    adapt_weight: float = 0.3
+    adapt_windows: int = 100_000
 
     def __post_init__(self) -> None:
         owner = "HitTrainConfig"
@@ -278,6 +286,13 @@ class HitTrainConfig:
             raise ValueError(f"{owner}.dropout must be in [0, 1), got {self.dropout}")
         if not 0.0 < self.val_fraction < 0.5:
             raise ValueError(f"{owner}.val_fraction must be in (0, 0.5), got {self.val_fraction}")
+        if not (
+            isinstance(self.adapt_weight, int | float)
+            and math.isfinite(self.adapt_weight)
+            and 0.0 <= self.adapt_weight <= 10.0
+        ):
+            raise ValueError(f"{owner}.adapt_weight must be in [0, 10], got {self.adapt_weight!r}")
+        _positive_int(owner, "adapt_windows", self.adapt_windows)
         if self.negative_gap_frames <= self.jitter_frames:
             raise ValueError(
                 f"{owner}.negative_gap_frames ({self.negative_gap_frames}) must exceed "
@@ -653,6 +668,14 @@ class HitMLP(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
 
+    def hidden(self, x: torch.Tensor) -> torch.Tensor:
+        """The last hidden layer `(B, 128)` of z-scored windows `(B, dim)`."""
+        return self.net[:5](x)
+
+    def head(self, h: torch.Tensor) -> torch.Tensor:
+        """Logits `(B, 2)` from the last hidden layer `(B, 128)`."""
+        return self.net[5:](h)
+
 
 TrainProgress = Callable[[int, int, float, float], None]
 """Called after every epoch with (epoch, epochs, train_loss, val_loss)."""
@@ -733,6 +756,29 @@ def _training_windows(
     return train_w.arrays(features.dim), val_w.arrays(features.dim)
 
 
+def broadcast_windows(
+    tracks: Sequence[tuple[np.ndarray, int]],
+    features: HitFeatureConfig,
+    limit: int,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Raw windows `(M, dim)`, M <= `limit`, drawn evenly over the whole sound of `tracks`
+    ((samples `(N,)` or `(N, C)`, sample rate) each): what `HitDetector.train` adapts to."""
+    xs = [resample_for(samples, rate, features) for samples, rate in tracks]
+    centres = [valid_centres(len(x), features) for x in xs]
+    chosen = broadcast_centres([len(c) for c in centres], limit, rng)
+    parts = [
+        window_features(frame_features(x, features), c[k], features)
+        for x, c, k in zip(xs, centres, chosen, strict=True)
+        if len(k)
+    ]
+    if not parts:
+        raise ValueError(
+            f"the sound to adapt to is shorter than one window ({features.window_s} s)"
+        )
+    return np.concatenate(parts)
+
+
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x, dtype=np.float64))))
 
@@ -745,36 +791,62 @@ def _fit(
     features: HitFeatureConfig,
     training: HitTrainConfig,
     progress: TrainProgress | None = None,
+    target: np.ndarray | None = None,
 ) -> tuple[HitMLP, np.ndarray, np.ndarray, dict]:
-    """The MLP trained on z-scored windows: (model, mean (dim,), std (dim,), info)."""
+    """The MLP trained on z-scored windows: (model, mean (dim,), std (dim,), info).
+
+    With `target` `(M, dim)`, unlabelled windows of the broadcasts the detector is for, and
+    `training.adapt_weight` > 0, the hidden features are also trained to hide which windows
+    are whose (`extract.hit_adapt`). The normalisation stays the training windows'."""
     mean = x_train.mean(axis=0)
     std = np.maximum(x_train.std(axis=0), 1e-3)
     xt = torch.from_numpy((x_train - mean) / std)
     xv = torch.from_numpy((x_val - mean) / std)
     yt, yv = torch.from_numpy(y_train), torch.from_numpy(y_val)
+    adapt = target is not None and len(target) > 0 and training.adapt_weight > 0
+    xb = torch.from_numpy(((target - mean) / std).astype(np.float32)) if adapt else None
     with torch.random.fork_rng(devices=[]), _one_thread():
         torch.manual_seed(training.seed)
         model = HitMLP(features.dim, training.dropout)
+        domain = DomainHead(_HIDDEN[1])
+        params = list(model.parameters()) + (list(domain.parameters()) if adapt else [])
         optimiser = torch.optim.Adam(
-            model.parameters(), lr=training.learning_rate, weight_decay=training.weight_decay
+            params, lr=training.learning_rate, weight_decay=training.weight_decay
         )
         order = torch.Generator().manual_seed(training.seed)
         # Non-hits outweigh hits: a match has a thousand non-hit windows to each hit.
         weight = torch.tensor([training.negative_weight, 1.0])
         best: tuple[float, dict | None, int] = (math.inf, None, 0)
         history = []
+        steps = training.epochs * math.ceil(len(xt) / training.batch_size)
+        step = 0
+        domain_loss = math.nan
         for epoch in range(1, training.epochs + 1):
             model.train()
             perm = torch.randperm(len(xt), generator=order)
-            total = 0.0
+            total, total_domain = 0.0, 0.0
             for i in range(0, len(xt), training.batch_size):
                 idx = perm[i : i + training.batch_size]
-                loss = nn.functional.cross_entropy(model(xt[idx]), yt[idx], weight=weight)
+                h = model.hidden(xt[idx])
+                loss = nn.functional.cross_entropy(model.head(h), yt[idx], weight=weight)
+                total += float(loss.detach()) * len(idx)
+                if adapt:
+                    # As many broadcast windows as synthetic ones in every batch.
+                    pick = torch.randint(len(xb), (len(idx),), generator=order)
+                    both = torch.cat([h, model.hidden(xb[pick])])
+                    whose = torch.cat([torch.zeros(len(idx)), torch.ones(len(idx))]).long()
+                    lam = adversarial_weight(step / steps, training.adapt_weight)
+                    d_loss = nn.functional.cross_entropy(domain(reverse_gradient(both, lam)), whose)
+                    loss = loss + d_loss
+                    total_domain += float(d_loss.detach()) * len(idx)
+                step += 1
                 optimiser.zero_grad()
                 loss.backward()
                 optimiser.step()
-                total += float(loss.detach()) * len(idx)
             train_loss = total / len(xt)
+            if adapt:
+                # Near log 2 (0.693) when the head cannot tell synthetic from broadcast.
+                domain_loss = total_domain / len(xt)
             val_loss = _mean_loss(model, xv, yv, weight, 4096)
             history.append((train_loss, val_loss))
             if val_loss < best[0]:
@@ -796,6 +868,8 @@ def _fit(
         "history": history,
         "training": asdict(training),
     }
+    if adapt:
+        info["adapted"] = {"windows": int(len(xb)), "last_domain_loss": round(domain_loss, 4)}
     return model, mean, std, info
 
 
@@ -840,10 +914,14 @@ class HitDetector:
         detection: HitDetectConfig | None = None,
         progress: TrainProgress | None = None,
         context_progress: Callable[[int, int], None] | None = None,
+        adapt_to: Sequence[tuple[np.ndarray, int]] = (),
     ) -> HitDetector:
         """Train on the labelled clips of `clips_dir` (labels.csv + audio files, the layout of
         `courtnav.synth.audio.write_hit_clips`), then, when `clips_dir/rallies` holds labelled
         tracks, fit the rally context on them (`fit_context`; `context_progress` as there).
+        `adapt_to`, unlabelled broadcast sound ((samples, sample rate) each), makes the
+        classifier's features hide synthetic from broadcast (`extract.hit_adapt`; up to
+        `training.adapt_windows` windows of it, `training.adapt_weight`).
         Raises UserError for a missing or malformed directory or one without both labels."""
         from courtnav.synth.audio import read_hit_clips
 
@@ -870,8 +948,26 @@ class HitDetector:
                     f"be at least {features.window_s + features.n_fft / features.sample_rate:.2f}"
                     " s long with the onset inside)"
                 )
-        model, mean, std, info = _fit(x_train, y_train, x_val, y_val, features, training, progress)
+        target = None
+        if adapt_to and training.adapt_weight > 0:
+            # Its own stream of draws, so that the clips' split and augmentation stay those of
+            # the same seed without adaptation.
+            own = np.random.default_rng([training.seed, 1])
+            try:
+                target = broadcast_windows(adapt_to, features, training.adapt_windows, own)
+            except ValueError as exc:
+                raise UserError(str(exc)) from exc
+        model, mean, std, info = _fit(
+            x_train, y_train, x_val, y_val, features, training, progress, target
+        )
         info = {"clips": len(clips), **info}
+        if "adapted" in info:
+            seconds = sum(len(samples) / rate for samples, rate in adapt_to)
+            info["adapted"] = {
+                "tracks": len(adapt_to),
+                "seconds": round(seconds, 1),
+                **info["adapted"],
+            }
         detector = cls(model, features, mean, std, detection, info)
         from courtnav.synth.rally_tracks import RALLIES_DIR
 
