@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from courtnav.extract import hits
 from courtnav.extract.hit_adapt import (
     DomainHead,
     adversarial_weight,
@@ -67,8 +68,15 @@ def _toy(n: int, seed: int):
     return x, (x[:, 0] + x[:, 1] > 0).astype(np.int64)
 
 
-def test_fit_without_weight_ignores_the_target():
-    """No adaptation draws nothing: the model is the one trained without a target."""
+def test_fit_without_weight_ignores_the_target(monkeypatch):
+    """No adaptation draws nothing: the model is the one trained without a target, as
+    before adaptation existed (no domain head is even made: its initialisation would draw
+    from the seeded generator and change the dropout)."""
+
+    def no_head(*args, **kwargs):
+        raise AssertionError("a domain head was made without adaptation")
+
+    monkeypatch.setattr(hits, "DomainHead", no_head)
     features = HitFeatureConfig()
     (xt, yt), (xv, yv) = _toy(600, 0), _toy(100, 1)
     target = _toy(200, 2)[0] + 1.0

@@ -796,8 +796,9 @@ def _fit(
     """The MLP trained on z-scored windows: (model, mean (dim,), std (dim,), info).
 
     With `target` `(M, dim)`, unlabelled windows of the broadcasts the detector is for, and
-    `training.adapt_weight` > 0, the hidden features are also trained to hide which windows
-    are whose (`extract.hit_adapt`). The normalisation stays the training windows'."""
+    `training.adapt_weight` > 0, the hidden features are also trained against a domain head
+    that tells those from the training windows (`extract.hit_adapt`). The normalisation stays
+    the training windows'."""
     mean = x_train.mean(axis=0)
     std = np.maximum(x_train.std(axis=0), 1e-3)
     xt = torch.from_numpy((x_train - mean) / std)
@@ -808,8 +809,10 @@ def _fit(
     with torch.random.fork_rng(devices=[]), _one_thread():
         torch.manual_seed(training.seed)
         model = HitMLP(features.dim, training.dropout)
-        domain = DomainHead(_HIDDEN[1])
-        params = list(model.parameters()) + (list(domain.parameters()) if adapt else [])
+        # Made only when used: its initialisation would draw from the seeded generator and
+        # change the dropout of a training without adaptation.
+        domain = DomainHead(_HIDDEN[1]) if adapt else None
+        params = list(model.parameters()) + (list(domain.parameters()) if domain else [])
         optimiser = torch.optim.Adam(
             params, lr=training.learning_rate, weight_decay=training.weight_decay
         )
@@ -830,7 +833,7 @@ def _fit(
                 h = model.hidden(xt[idx])
                 loss = nn.functional.cross_entropy(model.head(h), yt[idx], weight=weight)
                 total += float(loss.detach()) * len(idx)
-                if adapt:
+                if domain is not None:
                     # As many broadcast windows as synthetic ones in every batch.
                     pick = torch.randint(len(xb), (len(idx),), generator=order)
                     both = torch.cat([h, model.hidden(xb[pick])])
@@ -919,9 +922,9 @@ class HitDetector:
         """Train on the labelled clips of `clips_dir` (labels.csv + audio files, the layout of
         `courtnav.synth.audio.write_hit_clips`), then, when `clips_dir/rallies` holds labelled
         tracks, fit the rally context on them (`fit_context`; `context_progress` as there).
-        `adapt_to`, unlabelled broadcast sound ((samples, sample rate) each), makes the
-        classifier's features hide synthetic from broadcast (`extract.hit_adapt`; up to
-        `training.adapt_windows` windows of it, `training.adapt_weight`).
+        `adapt_to`, unlabelled broadcast sound ((samples, sample rate) each), adapts the
+        classifier to it (`extract.hit_adapt`; up to `training.adapt_windows` windows of it,
+        `training.adapt_weight`).
         Raises UserError for a missing or malformed directory or one without both labels."""
         from courtnav.synth.audio import read_hit_clips
 
