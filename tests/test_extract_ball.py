@@ -533,15 +533,29 @@ def test_link_tracks_fills_short_gaps_only():
     holed = path.copy()
     holed[[10, 11, 12]] = np.nan  # 3 frames: filled
     holed[30:38] = np.nan  # 8 frames: longer than max_gap, left empty
-    config = TrackConfig(max_gap=4, bridge_gap=4)
+    config = TrackConfig(max_gap=4, bridge_gap_s=0.16)  # 4 frames at 25 fps
     res = link_tracks(_cands(holed, rng), np.zeros(50, bool), 1280, config)
     assert res.visible[[10, 11, 12]].all() and (res.source[[10, 11, 12]] == 2).all()
     assert np.hypot(*(res.uv[10:13] - path[10:13]).T).max() < 0.5
     assert not res.visible[31:37].any()
-    # Bridged when the tracklets on both sides meet and the gap is within bridge_gap.
+    # Bridged when the tracklets on both sides meet and the gap is within bridge_gap_s.
     bridged = link_tracks(_cands(holed, rng), np.zeros(50, bool), 1280, TrackConfig(max_gap=4))
     assert bridged.visible[30:38].all()
     assert np.hypot(*(bridged.uv[30:38] - path[30:38]).T).max() < 0.5
+
+
+@pytest.mark.parametrize(("frame_rate", "bridged"), [(25.0, False), (50.0, True)])
+def test_the_bridge_over_a_hole_is_in_seconds(frame_rate, bridged):
+    """The top of a lob, 16 frames unseen: 0.64 s at 25 fps, too long for the 0.48 s bridge;
+    0.32 s at 50 fps (the same flight filmed twice as often), bridged."""
+    rng = np.random.default_rng(3)
+    path = 2 * ball_path(60)
+    holed = path.copy()
+    holed[30:46] = np.nan
+    config = TrackConfig(max_gap=4, gap_hole_s=0.0)
+    res = link_tracks(_cands(holed, rng), np.zeros(60, bool), 1280, config, frame_rate=frame_rate)
+    assert res.visible[30:46].all() == bridged
+    assert not res.visible[30:46].any() or bridged
 
 
 def test_link_tracks_removes_an_outlier():
@@ -665,7 +679,7 @@ def test_link_tracks_bridges_past_a_bounce_inside_the_fit():
     v = np.where(after <= 0, 300 + 3 * after, 300 - 3 * after + 0.1 * after**2)
     ball = np.column_stack([100 + 20 * f, v])
     seen = ball.copy()
-    seen[24:32] = np.nan  # 8 frames: more than max_gap, within bridge_gap
+    seen[24:32] = np.nan  # 8 frames: more than max_gap, within bridge_gap_s
     res = link_tracks(
         _tracks_cands([(seen, 2.5)], n, np.random.default_rng(0)), np.zeros(n, bool), 1280
     )

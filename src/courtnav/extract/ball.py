@@ -297,9 +297,10 @@ class TrackConfig:
     ball's flight is long or clear), else it too must be attached.
     Selection: a tracklet weighs the sum of its candidates' scores less ``track_cost``; one
     frame holds one tracklet at most, and moving straight from one to another costs
-    ``switch_cost``. Two chosen tracklets up to ``bridge_gap`` frames apart are joined along
-    their fits where those meet (the top of a lob or a serve toss, where the ball hangs too
-    still to be seen moving), dropping shorter tracklets chosen in between. Holes: the frames
+    ``switch_cost``. Two chosen tracklets up to ``bridge_gap_s`` seconds apart (in distinct
+    frames, as for the holes below) are joined along their fits where those meet (the top of
+    a lob or a serve toss, where the ball hangs too still to be seen moving), dropping shorter
+    tracklets chosen in between. Holes: the frames
     between two chosen tracklets of a shot, at most ``gap_hole_s`` seconds long (a ball
     unseen for longer has left play; in distinct frames, so at the frame rate of the frames
     that are not repeats), are searched again with seeds of ``gap_seed_score`` and a mean of
@@ -330,7 +331,7 @@ class TrackConfig:
     max_roughness_px: float = 1.5
     track_cost: float = 2.0
     switch_cost: float = 1.0
-    bridge_gap: int = 10
+    bridge_gap_s: float = 0.48
     min_attached: int = 4
     sure_detections: int = 8
     min_brief_score: float = 1.8
@@ -368,6 +369,7 @@ class TrackConfig:
             "gap_seed_score",
             "gap_mean_score",
             "gap_hole_s",
+            "bridge_gap_s",
             "feet_px",
         ):
             value = getattr(self, name)
@@ -377,7 +379,6 @@ class TrackConfig:
             raise ValueError(f"{own}.max_speed is a fraction of the width, got {self.max_speed}")
         _check_int(own, "fit_window", self.fit_window, 3)
         _check_int(own, "max_gap", self.max_gap, 0)
-        _check_int(own, "bridge_gap", self.bridge_gap, 0)
         _check_int(own, "lone_gap", self.lone_gap, 1)
         if not (isinstance(self.feet_share, int | float) and 0 < self.feet_share <= 1):
             raise ValueError(f"{own}.feet_share must be in (0, 1], got {self.feet_share!r}")
@@ -1151,10 +1152,11 @@ def link_tracks(
     since each frame's shot began (FrameCandidates.camera; None: a still camera); ``feet``
     (F, 2) the near player's foot point in px (NaN where unknown; None: not known at all; see
     ``TrackConfig.feet_px``); ``frame_rate`` the candidates' frames per second (distinct
-    frames: repeats left out), which turns ``TrackConfig.gap_hole_s`` into frames. A
-    tracklet's speed and path are measured against the scene (its points less the camera's
-    movement), so an edge that the camera carries across the frame (a net post, a sponsor's
-    board) is not a ball in flight however smoothly it moves. See the module docstring.
+    frames: repeats left out), which turns ``TrackConfig.gap_hole_s`` and ``bridge_gap_s``
+    into frames. A tracklet's speed and path are measured against the scene (its points less
+    the camera's movement), so an edge that the camera carries across the frame (a net post, a
+    sponsor's board) is not a ball in flight however smoothly it moves. See the module
+    docstring.
     """
     cfg = config or TrackConfig()
     F = len(cands)
@@ -1209,7 +1211,7 @@ def link_tracks(
         extra = [tr for tr in extra if not _at_feet(tr, feet, cfg.feet_px * ref, cfg)]
     if extra:
         chosen = _select(tracklets + extra, F, cfg)
-    result = _assemble(chosen, F, segment, ref, cfg)
+    result = _assemble(chosen, F, segment, ref, cfg, int(round(cfg.bridge_gap_s * frame_rate)))
     result.tracklets = chosen
     return result
 
@@ -1638,8 +1640,10 @@ def _select(tracklets: list[_Tracklet], F: int, cfg: TrackConfig) -> list[_Track
 
 
 def _assemble(
-    chosen: list[_Tracklet], F: int, segment: NDArray, ref: float, cfg: TrackConfig
+    chosen: list[_Tracklet], F: int, segment: NDArray, ref: float, cfg: TrackConfig, bridge: int
 ) -> LinkResult:
+    """The chosen tracklets' inliers as one track, their gaps filled, and gaps of up to
+    ``bridge`` frames between two of them bridged where their fits meet."""
     outliers = 0
     fits: list[tuple[FloatArray, FloatArray]] = []
     for tr in chosen:
@@ -1656,7 +1660,7 @@ def _assemble(
                 keep[kept[0]] = False
         outliers += int((~keep).sum())
         fits.append((frames[keep], pts[keep]))
-    bridges, dropped = _bridges(fits, segment, ref, cfg)
+    bridges, dropped = _bridges(fits, segment, ref, cfg, bridge)
     uv = np.full((F, 2), np.nan)
     source = np.zeros(F, np.int8)
     owner = np.full(F, -1)
@@ -1691,10 +1695,14 @@ def _assemble(
 
 
 def _bridges(
-    fits: list[tuple[FloatArray, FloatArray]], segment: NDArray, ref: float, cfg: TrackConfig
+    fits: list[tuple[FloatArray, FloatArray]],
+    segment: NDArray,
+    ref: float,
+    cfg: TrackConfig,
+    bridge: int,
 ) -> tuple[list[tuple[NDArray, FloatArray]], set[int]]:
     """The gaps (frames, path (G, 2)) between chosen tracklets (their inlier ``fits``, in time
-    order) up to ``bridge_gap`` frames apart whose fits meet, and the tracklets dropped because
+    order) up to ``bridge`` frames apart whose fits meet, and the tracklets dropped because
     they lie inside such a gap: while the ball hangs unseen at the top of a toss, the selection
     fills the hole with whatever else moves (a player's arm, a flicker of crowd), but a ball
     whose flight leads in and out of the hole cannot be elsewhere in between. Only tracklets
@@ -1711,7 +1719,7 @@ def _bridges(
             if not len(fb):
                 continue
             b = int(fb[0])
-            if b - a > cfg.bridge_gap + 1:
+            if b - a > bridge + 1:
                 break
             inner = range(k + 1, m)
             if b <= a or segment[a] != segment[b]:
