@@ -300,15 +300,14 @@ class TrackConfig:
     ``switch_cost``. Two chosen tracklets up to ``bridge_gap_s`` seconds apart (in distinct
     frames, as for the holes below) are joined along their fits where those meet (the top of
     a lob or a serve toss, where the ball hangs too still to be seen moving), dropping shorter
-    tracklets chosen in between. Holes: the frames
-    between two chosen tracklets of a shot, at most ``gap_hole_s`` seconds long (a ball
-    unseen for longer has left play; in distinct frames, so at the frame rate of the frames
-    that are not repeats), are searched again with seeds of ``gap_seed_score`` and a mean of
-    ``gap_mean_score``; a tracklet found there is kept when it has ``min_detections`` points
-    and meets a chosen one (as ``min_attached`` ones do); ``gap_hole_s`` 0 turns the search
-    off. Outliers: a point farther than ``outlier_px`` + ``outlier_frac`` x speed from the fit
-    of its neighbours is dropped (and filled from the fit), and so is a tracklet's first or last
-    point when ``lone_gap`` or
+    tracklets chosen in between. Holes: the frames between two chosen tracklets of a shot, at
+    most ``gap_hole_s`` seconds long (a ball unseen for longer has left play; in distinct
+    frames, so at the frame rate of the frames that are not repeats), are searched again with
+    seeds of ``gap_seed_score`` and a mean of ``gap_mean_score``; a tracklet found there is
+    kept when it has ``min_detections`` points and meets a chosen one (as ``min_attached``
+    ones do); ``gap_hole_s`` 0 turns the search off. Outliers: a point farther than
+    ``outlier_px`` + ``outlier_frac`` x speed from the fit of its neighbours is dropped (and
+    filled from the fit), and so is a tracklet's first or last point when ``lone_gap`` or
     more missed frames part it from the rest (growth took it in its widest gate). Feet: where
     the near player's foot point is known (the pipeline's player stage; ``feet`` of
     :func:`link_tracks`), a tracklet with ``feet_share`` of its points within ``feet_px`` of

@@ -7,9 +7,12 @@ codec right. A user has what it lacks, though: hours of the very broadcasts to b
 unlabelled. Given their sound, training also fits a small domain head that tells the
 synthetic windows from the broadcast ones on the classifier's last hidden layer, through a
 gradient reversal (Ganin & Lempitsky, "Unsupervised domain adaptation by backpropagation",
-2015): the layer is pushed toward features the head cannot tell apart, so what tells hits
-from non-hits in the synthetic windows holds in the broadcast ones as well. No labels of the
-broadcast are used; the synthetic labels alone say what a hit is.
+2015): the layer is pushed toward features the head cannot tell apart, so that what tells
+hits from non-hits in the synthetic windows may hold in the broadcast ones as well. No labels
+of the broadcast are used; the synthetic labels alone say what a hit is. On the shared ATP
+clips it lets the detector hear 5-7 of 23 marked hits instead of 2, at some cost in false
+reports and in F1 on synthetic matches (docs/results.md), though a linear probe still tells
+the two domains' features apart: what it does is measured, not explained.
 """
 
 from __future__ import annotations
