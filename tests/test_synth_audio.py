@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import importlib.util
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from courtnav.synth.audio import (
+    HIT_BANDS_HZ,
     HIT_FEATURES,
     LAYERS,
     SPEED_OF_SOUND,
@@ -24,6 +26,7 @@ from courtnav.synth.audio import (
     aac_round_trip,
     applause,
     bounce_sound,
+    hit_band_levels,
     hit_features,
     hit_sound,
     read_hit_clips,
@@ -212,6 +215,21 @@ def test_hit_sound_is_a_short_sharp_transient(shot):
     # but the stadium answers: 20-40 ms on, the sound is 20-50 dB under its peak, not gone.
     later = np.sqrt(np.mean(x[int(0.02 * SR) : int(0.04 * SR)] ** 2)) / np.abs(x).max()
     assert -50.0 < 20 * np.log10(later) < -20.0
+
+
+def test_a_hit_has_the_balls_pop_between_the_strings_and_the_click():
+    """The real hits' first 20 ms are nearly as loud at 0.8-2.2 kHz as at 0.3-0.8 kHz; the
+    strings and click alone left the middle some 11 dB under (measured over a flat noise bed,
+    so the two bands' levels compare like for like)."""
+    levels = []
+    for seed in range(30):
+        rng = np.random.default_rng(seed)
+        x = 1e-4 * rng.standard_normal(SR)
+        click = hit_sound(rng, SR, 25.0, "flat")
+        x[SR // 2 : SR // 2 + len(click)] += 0.1 * click
+        levels.append(hit_band_levels(x, SR, [0.5])[0])
+    strings, pop, _ = np.median(levels, axis=0)
+    assert pop - strings > -8.0, (strings, pop)
 
 
 def test_faster_hits_are_louder():
@@ -638,4 +656,51 @@ def test_real_hits_measure_like_ours(real, full_mix, script):
     centroid, decay10, decay20, snr = range(4)
     assert 0.6 < ours[centroid] / real_median[centroid] < 1.6
     assert abs(ours[decay20] - real_median[decay20]) <= 6.0
-    assert abs(ours[snr] - real_median[snr]) <= 6.0
+    # The full-band level over the crowd (snr) is left out: the real crowd has more rumble
+    # below 300 Hz, so the renderer's hits stand some 6 dB higher on it while per band, as
+    # the detector sees them, they stand as high as the real ones (the next test).
+
+
+def _marked_real_hits() -> dict[str, np.ndarray]:
+    """The hits marked in the shared clips' frames: bench/real_events.py, one source of truth."""
+    path = Path(__file__).resolve().parents[1] / "bench" / "real_events.py"
+    spec = importlib.util.spec_from_file_location("real_events", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return {name: module.event_times(name, "hit") for name in module.REAL_EVENTS}
+
+
+def test_hit_band_levels_measure_a_click_over_noise():
+    rng = np.random.default_rng(0)
+    x = 0.001 * rng.standard_normal(SR)
+    x[SR // 2 : SR // 2 + 240] += 0.1 * rng.standard_normal(240)  # 5 ms of noise 40 dB up
+    levels = hit_band_levels(x, SR, [0.5, 0.4])
+    assert levels.shape == (2, len(HIT_BANDS_HZ))
+    # 40 dB for 5 ms of the 20 ms measured: 40 - 10 log10(4) = 34 dB in every band.
+    assert np.all((levels[0] > 30) & (levels[0] < 38)), levels[0]
+    assert np.all(np.abs(levels[1]) < 8), levels[1]  # nothing there: noise over noise
+    assert np.all(np.isnan(hit_band_levels(x, SR, [0.1])))  # no 300 ms before it
+    with pytest.raises(ValueError, match="band"):
+        hit_band_levels(x, SR, [0.5], bands=[(100.0, 30000.0)])
+
+
+@pytest.mark.real
+def test_hits_stand_over_the_crowd_per_band_as_the_marked_real_ones(real, full_mix, script):
+    """Per band, the renderer's hits stand as far over what precedes them as the real hits
+    marked in the clips' frames (each timed at its clip's sharpest onset from 50 ms before
+    to 200 ms after the mark: the sound lags the picture)."""
+    rows = []
+    for name, marks in _marked_real_hits().items():
+        audio, rate = decode_mono(real / "tennis" / "clips" / f"{name}.mp4")
+        onsets = sharp_onsets(audio, rate, min_rise_db=10.0)
+        for t in marks:
+            near = onsets[(onsets >= t - 0.05) & (onsets <= t + 0.2)]
+            if len(near):
+                level = hit_band_levels(audio, rate, near)
+                rows.append(level[np.nanargmax(np.nan_to_num(level[:, -1], nan=-99.0))])
+    real_median = np.nanmedian(np.vstack(rows), axis=0)
+    assert len(rows) >= 15
+    s, _ = script
+    hits = s.events.loc[s.events["kind"] == "hit", "t"].to_numpy()
+    ours = np.nanmedian(hit_band_levels(full_mix.mean(axis=1), SR, hits), axis=0)
+    assert np.all(np.abs(ours - real_median) <= 5.0), (ours, real_median)

@@ -19,7 +19,16 @@ as a contact in the frames), measured the same way on synthetic rallies:
 - `hit_features` (20 ms window from the onset; the 1 ms envelope above 300 Hz; the 5 ms
   peak energy over the median 5 ms energy of the half second before): centroid real median
   770 Hz (490-3200), these 1030 Hz; decay to -20 dB real 8.5 ms, these 12 ms; level over the
-  background real median 22 dB, these 20 dB (p10-p90 16-28 dB).
+  background real median 22 dB, these 20 dB (p10-p90 16-28 dB). With the pop below (match
+  tracks of seeds 1-2): centroid 1250 Hz, decay 8 ms, level 22 dB; at the 20 marked real
+  hits: 790 Hz, 8.5 ms, 16.5 dB (the real crowd has more rumble under 300 Hz).
+- `hit_band_levels`, per band as the detector's log-mel features see a hit (the 20 ms from
+  the onset over the 300 ms before), at the 20 hits marked in the clips' frames
+  (`bench/real_events.py`, each at its sharpest onset): real medians 16.7 / 14.3 / 12.5 dB
+  at 0.3-0.8 / 0.8-2.2 / 3-9 kHz. The strings and click alone gave 19.1 / 9.1 / 17.4 (match
+  tracks of seeds 1-3): too little between the strings and the click, too much click. The
+  ball's pop (`hit_sound`), a smaller share for the click, duller room tails and hits 2 dB
+  louder (`AudioParams.hit_over_crowd_db` 32) give 18.1 / 16.6 / 16.4.
 
 A broadcast microphone hears nearly all hits: only `faint_hit_fraction` (3 %) are 10 dB down.
 Bounces have the hit's bright click (near the microphone a real bounce rises at 3-9 kHz as a
@@ -197,7 +206,7 @@ class AudioParams:
     crowd_dbfs: float = -41.0
     crowd_spread_db: float = 3.0
     crowd_hush_db: float = 4.0
-    hit_over_crowd_db: float = 30.0
+    hit_over_crowd_db: float = 32.0
     hit_sd_db: float = 4.0
     far_attenuation_db: float = 5.0
     faint_hit_fraction: float = 0.03
@@ -355,7 +364,7 @@ def _room_answer(
             echo = _filter(direct[: n - delay], "lowpass", rng.uniform(2500.0, 9000.0), sample_rate)
             out[delay:] += _db(rng.uniform(-18.0, -8.0)) * echo
     tail = _decaying_noise(rng, n, decay_s, sample_rate)
-    tail = _filter(tail, "bandpass", (300.0, rng.uniform(4000.0, 9000.0)), sample_rate)
+    tail = _filter(tail, "bandpass", (300.0, rng.uniform(2500.0, 6000.0)), sample_rate)
     tail *= _attack(int(rng.uniform(0.002, 0.008) * sample_rate), n)
     peak = np.max(np.abs(direct)) + 1e-12
     tail *= peak * _db(rng.uniform(-26.0, -17.0)) / (np.max(np.abs(tail)) + 1e-12)
@@ -412,6 +421,15 @@ def hit_sound(
         -after / thump_tau
     )
 
+    # The ball's own "pock": its shell buckling and springing back on the strings, a burst at
+    # 0.8-2.5 kHz. On the shared ATP clips a hit's first 5 ms is as loud at 0.8-2.2 kHz as
+    # at 3-9 kHz (some 19-20 dB over the crowd), where the strings and click alone made it
+    # 7 dB weaker in the middle than on either side.
+    pop_hz = rng.uniform(900.0, 1800.0)
+    pop = _contact_noise(rng, n, rise_s, rng.uniform(0.001, 0.003), sample_rate)
+    pop = _filter(pop, "bandpass", (pop_hz / 1.6, pop_hz * 1.6), sample_rate)
+    pop /= np.max(np.abs(pop)) + 1e-12
+
     brush = 0.0
     if shot in ("topspin", "slice"):
         # The strings brushing up or under the ball: a little longer, hissier contact.
@@ -420,9 +438,10 @@ def hit_sound(
         )
 
     direct = (
-        rng.uniform(0.6, 1.1) * click
+        rng.uniform(0.35, 0.7) * click
         + rng.uniform(0.6, 1.0) * modes
         + rng.uniform(0.5, 0.9) * thump
+        + rng.uniform(0.9, 2.1) * pop
         + brush
     )
     direct *= _build_up(rise_s, n, sample_rate)
@@ -1095,6 +1114,8 @@ def render_audio(
 # ----------------------------------------------------------------------------------------------
 
 HIT_FEATURES = ("centroid_hz", "decay10_ms", "decay20_ms", "snr_db")
+# The bands of `hit_band_levels`: the strings, the ball's pop, the click.
+HIT_BANDS_HZ = ((300.0, 800.0), (800.0, 2200.0), (3000.0, 9000.0))
 
 
 def _envelope_db(mono: np.ndarray, sample_rate: int) -> tuple[np.ndarray, int]:
@@ -1174,6 +1195,44 @@ def hit_features(mono: np.ndarray, sample_rate: int, times: Sequence[float]) -> 
         near = energy5[max(0, s - w5) : s + w5]
         if len(back) and len(near):
             out[k, 3] = float(10.0 * np.log10(near.max() / (np.median(back) + 1e-20) + 1e-20))
+    return out
+
+
+def hit_band_levels(
+    mono: np.ndarray,
+    sample_rate: int,
+    times: Sequence[float],
+    bands: Sequence[tuple[float, float]] = HIT_BANDS_HZ,
+) -> np.ndarray:
+    """How far a hit stands over what precedes it, per band: `(K, len(bands))` dB.
+
+    Per band, the energy of the 20 ms from each of `times` (an onset, s) over the median
+    energy of the 20 ms spans of the 300 ms before; NaN where the track does not hold that
+    span. Per band and over 20 ms, because that is what the hit detector's log-mel features
+    see (23 ms frames, per band over the window's floor): a 1 ms peak measures the click
+    alone, and a full-band ratio is dominated by the crowd's low rumble, which the real
+    broadcasts have more of than the renderer.
+    """
+    mono = _check_mono(mono)
+    sample_rate = _check_sample_rate(sample_rate)
+    times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+    if times.ndim != 1 or not np.all(np.isfinite(times)):
+        raise ValueError("times must be a finite 1-D sequence of seconds")
+    hop = max(int(round(0.001 * sample_rate)), 1)
+    out = np.full((len(times), len(bands)), np.nan)
+    for b, (lo, hi) in enumerate(bands):
+        if not 0 < lo < hi < sample_rate / 2:
+            raise ValueError(f"band {(lo, hi)} must be within (0, {sample_rate / 2}) Hz")
+        y = signal.sosfiltfilt(_sos("bandpass", (lo, hi), sample_rate, order=4), mono)
+        m = len(y) // hop
+        energy = np.mean(y[: m * hop].reshape(m, hop) ** 2, axis=1)
+        span = np.convolve(energy, np.ones(20) / 20, "valid")  # span[i]: the 20 ms from i
+        for k, t in enumerate(times):
+            i0 = int(round(t * sample_rate / hop))
+            if i0 < 320 or i0 >= len(span):
+                continue
+            before = np.median(span[i0 - 320 : i0 - 20]) + 1e-14
+            out[k, b] = float(10.0 * np.log10(span[i0] / before + 1e-14))
     return out
 
 
@@ -1382,7 +1441,7 @@ def _long_tail(rng: np.random.Generator, sound: np.ndarray, sr: int) -> np.ndarr
     constant, its peak 10-22 dB under the sound's), lengthened to hold it: `(max(n, 0.5 s),)`."""
     m = max(len(sound), int(0.5 * sr))
     tail = _decaying_noise(rng, m, rng.uniform(0.04, 0.2), sr)
-    tail = _filter(tail, "bandpass", (rng.uniform(150.0, 400.0), rng.uniform(3000.0, 9000.0)), sr)
+    tail = _filter(tail, "bandpass", (rng.uniform(150.0, 400.0), rng.uniform(1500.0, 4000.0)), sr)
     tail *= _attack(int(rng.uniform(0.003, 0.02) * sr), m)
     # Peak-relative, so its RMS starts some 12 dB lower still. (Set by its first 10 ms RMS
     # instead, as loud as the real tails look, it measured worse on both the held-out matches,
