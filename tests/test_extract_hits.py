@@ -689,9 +689,10 @@ def test_real_broadcasts_get_no_flood_of_detections(real, synthetic_model):
 @pytest.mark.real
 @pytest.mark.xfail(
     reason="open gap, measured: the detector trained on synthetic clips (AAC-coded, with "
-    "ClipVariety) finds 0 of these 4 clear real hits (P(hit) 0.02, 0.10, 0.05, 0.28) and 2 "
-    "of the 23 marked in bench/real_events.py; strict, so closing the gap fails this "
-    "marker and it must then become a plain test",
+    "ClipVariety) gave these 4 clear real hits P(hit) 0.02, 0.10, 0.05, 0.28 and found 2 of "
+    "the 23 marked in bench/real_events.py; with session 9's renderer (training seed 0) "
+    "0.97, 0.99, 0.09, 0.27 and 4 of 23, the rally context turning down hits it is sure of; "
+    "strict, so closing the gap fails this marker and it must then become a plain test",
     strict=True,
 )
 def test_clear_hits_in_real_broadcasts(real, synthetic_model):
