@@ -1696,6 +1696,7 @@ def read_hit_clips(directory: str | os.PathLike) -> list[HitClip]:
 
 __all__ = [
     "CLIP_LABELS",
+    "HIT_BANDS_HZ",
     "HIT_FEATURES",
     "LAYERS",
     "NON_HIT_KINDS",
@@ -1712,6 +1713,7 @@ __all__ = [
     "bounce_sound",
     "crowd_ambience",
     "event_audio_times",
+    "hit_band_levels",
     "hit_features",
     "hit_sound",
     "read_hit_clips",
