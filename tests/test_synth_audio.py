@@ -218,9 +218,10 @@ def test_hit_sound_is_a_short_sharp_transient(shot):
 
 
 def test_a_hit_has_the_balls_pop_between_the_strings_and_the_click():
-    """The real hits' first 20 ms are nearly as loud at 0.8-2.2 kHz as at 0.3-0.8 kHz; the
-    strings and click alone left the middle some 11 dB under (measured over a flat noise bed,
-    so the two bands' levels compare like for like)."""
+    """Over their first 20 ms the marked real hits stand nearly as high over the crowd at
+    0.8-2.2 kHz as at 0.3-0.8 kHz (14.3 against 16.7 dB). Over a flat noise bed, so that
+    the two bands compare like for like, the strings and click alone left the middle some
+    11 dB under; with the ball's pop it is about 5."""
     levels = []
     for seed in range(30):
         rng = np.random.default_rng(seed)
@@ -687,8 +688,8 @@ def test_hit_band_levels_measure_a_click_over_noise():
 @pytest.mark.real
 def test_hits_stand_over_the_crowd_per_band_as_the_marked_real_ones(real, full_mix, script):
     """Per band, the renderer's hits stand as far over what precedes them as the real hits
-    marked in the clips' frames (each timed at its clip's sharpest onset from 50 ms before
-    to 200 ms after the mark: the sound lags the picture)."""
+    marked in the clips' frames (each timed at the sharp onset loudest at 3-9 kHz from 50 ms
+    before to 200 ms after the mark: the sound lags the picture)."""
     rows = []
     for name, marks in _marked_real_hits().items():
         audio, rate = decode_mono(real / "tennis" / "clips" / f"{name}.mp4")

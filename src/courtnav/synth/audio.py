@@ -24,11 +24,12 @@ as a contact in the frames), measured the same way on synthetic rallies:
   hits: 790 Hz, 8.5 ms, 16.5 dB (the real crowd has more rumble under 300 Hz).
 - `hit_band_levels`, per band as the detector's log-mel features see a hit (the 20 ms from
   the onset over the 300 ms before), at the 20 hits marked in the clips' frames
-  (`bench/real_events.py`, each at its sharpest onset): real medians 16.7 / 14.3 / 12.5 dB
-  at 0.3-0.8 / 0.8-2.2 / 3-9 kHz. The strings and click alone gave 19.1 / 9.1 / 17.4 (match
-  tracks of seeds 1-3): too little between the strings and the click, too much click. The
-  ball's pop (`hit_sound`), a smaller share for the click, duller room tails and hits 2 dB
-  louder (`AudioParams.hit_over_crowd_db` 32) give 18.1 / 16.6 / 16.4.
+  (`bench/real_events.py`, each at the sharp onset in its span loudest at 3-9 kHz): real
+  medians 16.7 / 14.3 / 12.5 dB at 0.3-0.8 / 0.8-2.2 / 3-9 kHz. The strings and click alone
+  gave 19.1 / 9.1 / 17.4 (match tracks of seeds 1-3): too little between the strings and
+  the click, too much click. The ball's pop (`hit_sound`), a smaller share for the click,
+  duller room tails and hits 2 dB louder (`AudioParams.hit_over_crowd_db` 32) give 18.1 /
+  16.6 / 16.4.
 
 A broadcast microphone hears nearly all hits: only `faint_hit_fraction` (3 %) are 10 dB down.
 Bounces have the hit's bright click (near the microphone a real bounce rises at 3-9 kHz as a
@@ -422,9 +423,9 @@ def hit_sound(
     )
 
     # The ball's own "pock": its shell buckling and springing back on the strings, a burst at
-    # 0.8-2.5 kHz. On the shared ATP clips a hit's first 5 ms is as loud at 0.8-2.2 kHz as
-    # at 3-9 kHz (some 19-20 dB over the crowd), where the strings and click alone made it
-    # 7 dB weaker in the middle than on either side.
+    # 0.8-2.5 kHz. Over their first 20 ms the marked real hits stand 14 dB over the crowd at
+    # 0.8-2.2 kHz, between the strings' band and the click's (`hit_band_levels`); the
+    # strings and click alone left the middle 8-10 dB under both.
     pop_hz = rng.uniform(900.0, 1800.0)
     pop = _contact_noise(rng, n, rise_s, rng.uniform(0.001, 0.003), sample_rate)
     pop = _filter(pop, "bandpass", (pop_hz / 1.6, pop_hz * 1.6), sample_rate)
