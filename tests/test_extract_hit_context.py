@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from courtnav.extract.hit_context import (
-    EMPTY_ATTACK_DB,
     ContextConfig,
     RallyContext,
     candidate_peaks,
@@ -34,6 +33,8 @@ def rally_curves(seed: int, duration: float = 60.0):
     t = 1.0
     while t < duration - 3.0:
         for _ in range(int(rng.integers(3, 8))):
+            if t > duration - 1.0:  # the bounce must fall inside the track
+                break
             hits.append(t)
             bounces.append(t + 0.6 + rng.normal(0, 0.03))
             t += 1.0 + rng.normal(0, 0.03)
@@ -60,6 +61,9 @@ def labelled(seed: int):
         ({"threshold": 1.0}, "threshold"),
         ({"nms_s": 0.0}, "nms_s"),
         ({"regularisation": float("inf")}, "regularisation"),
+        ({"sure_threshold": 0.0}, "sure_threshold"),
+        ({"sure_threshold": 1.5}, "sure_threshold"),
+        ({"sure_threshold": True}, "sure_threshold"),
         ({"bin_edges_s": (-1.0, 0.5)}, "at least 3"),
         ({"bin_edges_s": (-1.0, 0.5, 0.2)}, "ascending"),
         ({"bin_edges_s": (0.1, 0.5, 1.0)}, "holding 0"),
@@ -117,14 +121,43 @@ def test_features_see_the_neighbours_in_their_bins():
     )
 
 
-def test_bins_past_the_track_end_are_empty():
+def test_what_lies_past_the_track_ends_is_unknown():
     times = np.arange(0.0, 1.0, STEP)
     p = np.zeros_like(times)
     bump(p, times, 0.05, 0.8)
     attack = np.ones_like(times)
     f = context_features(times, p, attack, candidate_peaks(times, p, CFG), CFG)
-    first_bin = f[0, 2:4]  # (-2.4, -1.8] s: before the track starts
-    assert first_bin.tolist() == [0.0, EMPTY_ATTACK_DB]
+    assert np.isnan(f[0, 2:4]).all()  # (-2.4, -1.8] s: before the track starts
+    # No strong neighbour within the 0.95 s after it, and the span reaches 2.4 s past the
+    # end: the neighbours are unknown, not absent.
+    assert np.isnan(f[0, -8:]).all()
+    # Long enough on both sides: a missing neighbour is as far as the span, with P 0.
+    times = np.arange(0.0, 10.0, STEP)
+    p = np.zeros_like(times)
+    bump(p, times, 5.0, 0.8)
+    f = context_features(times, p, np.ones_like(times), candidate_peaks(times, p, CFG), CFG)
+    assert not np.isnan(f).any()
+    np.testing.assert_allclose(f[0, -8:], [2.4, 0.0] * 4)
+
+
+def test_features_look_at_the_scored_frames_only():
+    times = np.arange(0.0, 10.0, STEP)
+    p = np.zeros_like(times)
+    bump(p, times, 2.0, 0.8)
+    attack = np.zeros_like(times)
+    attack[:3] = 50.0  # the rise out of the zero padding, in frames the classifier skipped
+    scored = np.ones_like(times, dtype=bool)
+    scored[:3] = scored[-7:] = False
+    peaks = candidate_peaks(times, p, CFG)
+    skipped = context_features(times, p, attack, peaks, CFG, scored)
+    seen = context_features(times, p, attack, peaks, CFG)
+    first_bin = slice(2, 4)  # (-2.4, -1.8] s: frames 0..19, three of them unscored
+    assert seen[0, 3] == pytest.approx(50.0)
+    assert skipped[0, first_bin].tolist() == [0.0, 0.0]
+    with pytest.raises(ValueError, match="scored"):
+        context_features(times, p, attack, peaks, CFG, scored[:-1])
+    with pytest.raises(ValueError, match="scored frames"):
+        context_features(times, p, attack, np.array([1]), CFG, scored)
 
 
 def test_context_tells_hits_from_bounces_that_sound_alike():
@@ -158,7 +191,7 @@ def test_round_trip_through_arrays():
     [
         (lambda x, y: (x, np.zeros_like(y)), "both"),
         (lambda x, y: (x[:, :-1], y), "features must be"),
-        (lambda x, y: (np.where(np.arange(x.size).reshape(x.shape) == 0, np.nan, x), y), "NaN"),
+        (lambda x, y: (np.where(np.arange(x.size).reshape(x.shape) == 0, np.inf, x), y), "inf"),
     ],
 )
 def test_fit_rejects_bad_training_data(change, match):
@@ -173,3 +206,47 @@ def test_rejects_malformed_weights():
         RallyContext(CFG, np.zeros(dim), np.zeros(dim), np.zeros(dim), 0.0)
     with pytest.raises(ValueError, match="weight"):
         RallyContext(CFG, np.zeros(dim), np.ones(dim), np.zeros(dim - 1), 0.0)
+
+
+def test_an_unknown_feature_counts_as_the_training_mean():
+    x, y, _ = labelled(5)
+    x[:40, 2:4] = np.nan  # the first candidates' earliest bin lies before the track
+    context = RallyContext.fit(x, y, CFG)
+    assert np.all(np.isfinite(context.mean)) and np.all(np.isfinite(context.std))
+    np.testing.assert_allclose(context.mean[2:4], np.nanmean(x[:, 2:4], axis=0))
+    row = x[50:51].copy()
+    unknown = row.copy()
+    unknown[0, 2:4] = np.nan
+    at_mean = row.copy()
+    at_mean[0, 2:4] = context.mean[2:4]
+    np.testing.assert_allclose(context.probabilities(unknown), context.probabilities(at_mean))
+    # A feature unknown in every training row: mean 0, std 1, and no weight it could use.
+    x[:, 4:6] = np.nan
+    never = RallyContext.fit(x, y, CFG)
+    assert never.mean[4:6].tolist() == [0.0, 0.0] and never.std[4:6].tolist() == [1.0, 1.0]
+    assert np.all(np.isfinite(never.probabilities(x)))
+
+
+@pytest.mark.parametrize("sure", [0.95, None])
+def test_a_candidate_the_classifier_is_sure_of_stays_whatever_its_context(sure):
+    config = ContextConfig(sure_threshold=sure)
+    x, y, _ = labelled(6)
+    context = RallyContext.fit(x, y, config)
+    # Curves with one sure hit whose context (a strong sound 0.6 s before, as a bounce
+    # has) the fitted model reads as a bounce's.
+    times = np.arange(0.0, 10.0, STEP)
+    p = np.zeros_like(times)
+    attack = np.zeros_like(times)
+    for t, h in ((4.4, 0.9), (5.0, 0.99)):
+        bump(p, times, t, h)
+        attack[int(round(t / STEP))] = 10.0 + 20.0 * h
+    peaks, prob = context.score(times, p, attack)
+    k = int(np.argmin(np.abs(times[peaks] - 5.0)))
+    model = context.probabilities(context_features(times, p, attack, peaks, config))
+    assert model[k] < 0.5
+    if sure is None:
+        np.testing.assert_array_equal(prob, model)
+    else:
+        assert prob[k] == pytest.approx(p[peaks[k]])
+        others = np.arange(len(peaks)) != k
+        np.testing.assert_array_equal(prob[others], model[others])

@@ -178,7 +178,9 @@ def random_detector(context: bool):
     features = HitFeatureConfig()
     rally = None
     if context:
-        config = ContextConfig()
+        # Candidates closer than the default nms: the quieter peaks between the clicks stay
+        # candidates under the threshold.
+        config = ContextConfig(nms_s=0.1)
         weight = np.zeros(config.feature_dim)
         weight[0] = 8.0  # the context's P follows the candidate's own P(hit)
         rally = RallyContext(

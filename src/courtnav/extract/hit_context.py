@@ -13,9 +13,16 @@ for every bin of `bin_edges_s` around it except the one holding it, the largest 
 the largest attack (relative to the candidate's) in that bin; the median attack over the
 whole span, relative to the candidate's (how far it stands over the crowd); and, for the two
 nearest strong candidates (P over `strong_threshold`) before it and the two after it, how
-far away each is (s) and its P (the rally's tempo, which the bins blur). Beyond a track's
-ends a bin holds nothing (P 0, attack `EMPTY_ATTACK_DB` below the candidate's), and a missing
+far away each is (s) and its P (the rally's tempo, which the bins blur). A missing
 neighbour is as far as the span reaches, with P 0.
+
+What lies beyond the frames the classifier scored (a track's ends, where its window does not
+fit) is unknown, not quiet: a bin wholly out there, and a neighbour that was not found where
+the span reaches past the end, are NaN, and NaN counts as the training mean (it adds nothing
+to the score). A broadcast clip of a few seconds is mostly such edges, and an edge read as
+silence (P 0, and an attack far under the candidate's) or read from the first frames' attack
+(the rise from the zero padding, some 45 dB) turned down real hits that the classifier was
+sure of.
 
 A logistic regression (scikit-learn) on the z-scored features gives each candidate's
 probability of being a hit; a candidate at or over `threshold` is one. Its weights are few
@@ -24,6 +31,13 @@ learns the rhythm (how strong the neighbouring sounds are, and when) without roo
 the renderer's finer habits. The features look only at the classifier's output and attack
 strengths, so a context fitted for one classifier belongs with that classifier: it is saved
 in the same model file (`HitDetector.save`).
+
+The rhythm it learns is the simulator's (wheelchair tennis, some 2 s from hit to hit), and a
+broadcast's may not be (1.25 s in the shared ATP clips), so the context does not overrule the
+classifier where that is sure: a candidate whose own P(hit) is at least `sure_threshold`
+scores at least that P (`RallyContext.score`). On the synthetic tracks this costs little
+(a few bounces the context would have turned down); on the shared ATP clips it keeps hits of
+P 0.98-1.0 that the simulator's rhythm took for bounces (docs/results.md).
 """
 
 from __future__ import annotations
@@ -35,15 +49,11 @@ import numpy as np
 from scipy import signal
 
 __all__ = [
-    "EMPTY_ATTACK_DB",
     "ContextConfig",
     "RallyContext",
     "candidate_peaks",
     "context_features",
 ]
-
-EMPTY_ATTACK_DB = -30.0
-"""The attack, relative to the candidate's, of a bin that holds no frames (past a track's end)."""
 
 _NEIGHBOURS = 2  # strong neighbours on each side
 
@@ -56,10 +66,15 @@ class ContextConfig:
     holds 0: that bin is the candidate's own sound and is left out. The defaults were chosen
     on synthetic tuning matches (seeds 6001-6003; docs/results.md): bins that widen away
     from the candidate over +-2.4 s, a little more than the time between two hits.
+    `nms_s` is a sound's length, not a frame's: a real hit rings for 100-200 ms in a hall
+    or stadium, and its P(hit) can peak twice in that time; at 0.1 s the second peak was a
+    candidate of its own, which the first one's context read as a neighbouring sound.
+    `sure_threshold` (None: off) is the window P(hit) at which a candidate is kept whatever
+    its context says.
     """
 
     candidate_threshold: float = 0.05
-    nms_s: float = 0.1
+    nms_s: float = 0.25
     bin_edges_s: tuple[float, ...] = (
         -2.4, -1.8, -1.4, -1.0, -0.7, -0.45, -0.25, -0.1,
         0.1, 0.25, 0.45, 0.7, 1.0, 1.4, 1.8, 2.4,
@@ -67,6 +82,7 @@ class ContextConfig:
     strong_threshold: float = 0.3
     threshold: float = 0.5
     regularisation: float = 0.1
+    sure_threshold: float | None = 0.95
 
     def __post_init__(self) -> None:
         owner = "ContextConfig"
@@ -82,6 +98,11 @@ class ContextConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0.0 < value < 1.0):
                 raise ValueError(f"{owner}.{name} must be in (0, 1), got {value!r}")
+        sure = self.sure_threshold
+        if sure is not None and not (
+            isinstance(sure, int | float) and not isinstance(sure, bool) and 0.0 < sure <= 1.0
+        ):
+            raise ValueError(f"{owner}.sure_threshold must be in (0, 1] or None, got {sure!r}")
         for name in ("nms_s", "regularisation"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -137,11 +158,14 @@ def context_features(
     attack: np.ndarray,
     peaks: np.ndarray,
     config: ContextConfig,
+    scored: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The context of each candidate: `(K, config.feature_dim)` float64.
+    """The context of each candidate: `(K, config.feature_dim)` float64, NaN where unknown.
 
     `times`, `p` and `attack` `(T,)` are a track's frame times, P(hit) and attack strength
-    (dB); `peaks` `(K,)` are frame indices (`candidate_peaks`).
+    (dB); `peaks` `(K,)` are frame indices (`candidate_peaks`). `scored` `(T,)` bool marks
+    the frames the classifier scored (one run of frames; default all): the bins look at those
+    alone, and what lies outside them is unknown.
     """
     times = np.asarray(times, dtype=np.float64)
     p = np.asarray(p, dtype=np.float64)
@@ -152,9 +176,16 @@ def context_features(
             f"times, p and attack must be matching (T,) arrays, got {times.shape}, {p.shape}, "
             f"{attack.shape}"
         )
-    if peaks.size and (peaks.min() < 0 or peaks.max() >= len(p)):
-        raise ValueError(f"peaks must index the {len(p)} frames")
-    out = np.empty((len(peaks), config.feature_dim))
+    first, end = 0, len(p)
+    if scored is not None:
+        scored = np.asarray(scored, dtype=bool)
+        if scored.shape != p.shape:
+            raise ValueError(f"scored must be {p.shape} like p, got {scored.shape}")
+        inside = np.flatnonzero(scored)
+        first, end = (int(inside[0]), int(inside[-1]) + 1) if inside.size else (0, 0)
+    if peaks.size and (peaks.min() < first or peaks.max() >= end):
+        raise ValueError(f"peaks must index the scored frames ({first}..{end - 1})")
+    out = np.full((len(peaks), config.feature_dim), np.nan)
     if not len(peaks):
         return out
     offsets = np.round(np.asarray(config.bin_edges_s) / _step(times)).astype(np.int64)
@@ -162,7 +193,7 @@ def context_features(
     strong = peaks[p[peaks] >= config.strong_threshold]
     span = max(-config.bin_edges_s[0], config.bin_edges_s[-1])
     for row, k in enumerate(peaks):
-        bounds = np.clip(k + offsets, 0, len(p))
+        bounds = np.clip(k + offsets, first, end)
         values = [p[k], attack[k]]
         for b in range(len(offsets) - 1):
             if b == own:
@@ -171,7 +202,7 @@ def context_features(
             if hi > lo:
                 values += [p[lo:hi].max(), attack[lo:hi].max() - attack[k]]
             else:
-                values += [0.0, EMPTY_ATTACK_DB]
+                values += [np.nan, np.nan]
         values.append(np.median(attack[bounds[0] : bounds[-1]]) - attack[k])
         dt = times[strong] - times[k]
         for side in (-1.0, 1.0):
@@ -179,7 +210,9 @@ def context_features(
             near = (side * dt > config.nms_s) & (side * dt <= span)
             order = np.argsort(np.abs(dt[near]))[:_NEIGHBOURS]
             found = [(abs(dt[near][j]), p[strong][near][j]) for j in order]
-            for gap, q in found + [(span, 0.0)] * (_NEIGHBOURS - len(found)):
+            reach = times[k] - times[first] if side < 0 else times[end - 1] - times[k]
+            missing = (span, 0.0) if reach >= span else (np.nan, np.nan)
+            for gap, q in found + [missing] * (_NEIGHBOURS - len(found)):
                 values += [gap, q]
         out[row] = values
     return out
@@ -213,7 +246,8 @@ class RallyContext:
 
     @classmethod
     def fit(cls, features: np.ndarray, labels: np.ndarray, config: ContextConfig) -> RallyContext:
-        """Fit on candidates' `features` `(K, F)` and `labels` `(K,)` (1 hit, 0 not).
+        """Fit on candidates' `features` `(K, F)` (NaN: unknown) and `labels` `(K,)` (1 hit,
+        0 not).
 
         Raises ValueError unless both labels are present.
         """
@@ -225,32 +259,62 @@ class RallyContext:
             raise ValueError(
                 f"features must be ({len(labels)}, {config.feature_dim}), got {features.shape}"
             )
-        if not np.all(np.isfinite(features)):
-            raise ValueError("features hold NaN or infinite values")
+        if np.any(np.isinf(features)):
+            raise ValueError("features hold infinite values")
         if set(np.unique(labels)) != {0, 1}:
             raise ValueError("labels must hold both 0 (not a hit) and 1 (a hit)")
-        mean = features.mean(axis=0)
-        std = np.maximum(features.std(axis=0), 1e-6)
+        known = ~np.isnan(features)
+        count = known.sum(axis=0)
+        filled = np.where(known, features, 0.0)
+        # A feature never known in training (every track shorter than the span) keeps mean 0
+        # and std 1; its z is then 0 wherever it is unknown.
+        mean = filled.sum(axis=0) / np.maximum(count, 1)
+        var = (np.where(known, features - mean, 0.0) ** 2).sum(axis=0) / np.maximum(count, 1)
+        std = np.where(count > 0, np.maximum(np.sqrt(var), 1e-6), 1.0)
         model = LogisticRegression(C=config.regularisation, max_iter=5000)
-        model.fit((features - mean) / std, labels)
+        model.fit(cls._z(features, mean, std), labels)
         return cls(config, mean, std, model.coef_[0], float(model.intercept_[0]))
 
+    @staticmethod
+    def _z(features: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+        """z-scores `(K, F)`, 0 (the training mean) where a feature is unknown."""
+        return np.nan_to_num((features - mean) / std, nan=0.0)
+
     def probabilities(self, features: np.ndarray) -> np.ndarray:
-        """P(hit) `(K,)` of candidates' `features` `(K, F)`."""
+        """The logistic model's P(hit) `(K,)` of candidates' `features` `(K, F)` (NaN:
+        unknown), before `sure_threshold` (`score` applies it)."""
         features = np.asarray(features, dtype=np.float64)
         if features.ndim != 2 or features.shape[1] != self.config.feature_dim:
             raise ValueError(
                 f"features must be (K, {self.config.feature_dim}), got {features.shape}"
             )
-        z = (features - self.mean) / self.std @ self.weight + self.bias
+        z = self._z(features, self.mean, self.std) @ self.weight + self.bias
         return 1.0 / (1.0 + np.exp(-np.clip(z, -60.0, 60.0)))
 
+    def keep_sure(self, own_p: np.ndarray, probabilities: np.ndarray) -> np.ndarray:
+        """`probabilities` `(K,)` raised to the candidates' own window P(hit) `own_p` `(K,)`
+        where that is at least `config.sure_threshold`."""
+        own_p = np.asarray(own_p, dtype=np.float64)
+        probabilities = np.asarray(probabilities, dtype=np.float64)
+        sure = self.config.sure_threshold
+        if sure is None:
+            return probabilities.copy()
+        return np.where(own_p >= sure, np.maximum(probabilities, own_p), probabilities)
+
     def score(
-        self, times: np.ndarray, p: np.ndarray, attack: np.ndarray
+        self,
+        times: np.ndarray,
+        p: np.ndarray,
+        attack: np.ndarray,
+        scored: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """A track's candidates and their context P(hit): `(peaks (K,), probabilities (K,))`."""
+        """A track's candidates and their P(hit) in context: `(peaks (K,), probabilities
+        (K,))`. `scored` `(T,)` bool marks the frames the classifier scored (default all)."""
         peaks = candidate_peaks(times, p, self.config)
-        return peaks, self.probabilities(context_features(times, p, attack, peaks, self.config))
+        if scored is not None and peaks.size:
+            peaks = peaks[np.asarray(scored, dtype=bool)[peaks]]
+        features = context_features(times, p, attack, peaks, self.config, scored)
+        return peaks, self.keep_sure(np.asarray(p)[peaks], self.probabilities(features))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The fitted numbers by name (for a model file): mean, std, weight `(F,)`, bias `(1,)`."""

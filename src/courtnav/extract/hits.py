@@ -436,6 +436,21 @@ def window_features(
     return windows.reshape(len(centres), config.dim)
 
 
+def _scored_range(n_frames: int, config: HitFeatureConfig) -> tuple[int, int]:
+    """The first and last frame whose window lies within `n_frames` frames."""
+    return config.n_pre, n_frames - (config.n_window - config.n_pre)
+
+
+def scored_frames(n_frames: int, config: HitFeatureConfig) -> np.ndarray:
+    """Which of a track's `n_frames` frames the detector scores (their whole window is in the
+    track): `(n_frames,)` bool. The rest have P(hit) 0 and an attack measured against the
+    padding, and the rally context treats them as unknown."""
+    first, last = _scored_range(n_frames, config)
+    mask = np.zeros(n_frames, dtype=bool)
+    mask[max(first, 0) : max(last + 1, 0)] = True
+    return mask
+
+
 def valid_centres(n_samples: int, config: HitFeatureConfig) -> np.ndarray:
     """Frames whose whole window lies on real samples (no STFT padding): `(M,)` int."""
     hop, half = config.hop_length, config.n_fft // 2
@@ -1013,10 +1028,12 @@ class HitDetector:
         for track in tracks:
             x = _read_clip(track.path, self.features)
             times, p, attack = self._probabilities(x)
+            scored = scored_frames(len(times), self.features)
             peaks = candidate_peaks(times, p, config)
+            peaks = peaks[scored[peaks]]
             near = np.abs(times[peaks][:, None] - track.hits[None, :]) <= tolerance
             curves.append((x, times, p, attack, peaks, track.hits))
-            feats.append(context_features(times, p, attack, peaks, config))
+            feats.append(context_features(times, p, attack, peaks, config, scored))
             labels.append(near.any(axis=1).astype(np.int64))
             if progress is not None:
                 progress(len(curves), len(tracks))
@@ -1038,7 +1055,8 @@ class HitDetector:
             for g in np.unique(group):
                 model = fit(np.flatnonzero(group != g))
                 for k in np.flatnonzero(group == g):
-                    held_out[k] = model.probabilities(feats[k])
+                    own_p = curves[k][2][curves[k][4]]
+                    held_out[k] = model.keep_sure(own_p, model.probabilities(feats[k]))
 
             def f1(threshold: float, plain: bool = False) -> float:
                 tp = fp = fn = 0
@@ -1166,11 +1184,12 @@ class HitDetector:
         return self._probabilities(x)[:2]
 
     def _probabilities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(times (T,), P(hit) (T,), attack (T,): each frame's largest band attack, dB)."""
+        """(times (T,), P(hit) (T,), attack (T,): each frame's largest band attack, dB).
+        P is 0 outside `scored_frames`."""
         cfg = self.features
         frames = frame_features(x, cfg)
         p = np.zeros(len(frames))
-        first, last = cfg.n_pre, len(frames) - (cfg.n_window - cfg.n_pre)
+        first, last = _scored_range(len(frames), cfg)
         for c0 in range(first, last + 1, 16384):
             centres = np.arange(c0, min(c0 + 16384, last + 1))
             p[centres] = self.window_probabilities(window_features(frames, centres, cfg))
@@ -1197,8 +1216,9 @@ class HitDetector:
         rate = self.features.sample_rate
         if self.context is not None and use_context:
             return pick_hits_in_context(
-                x, rate, times, p, attack, self.context, self.detection, threshold
-            )
+                x, rate, times, p, attack, self.context, self.detection, threshold,
+                scored_frames(len(times), self.features),
+            )  # fmt: skip
         det = self.detection
         if threshold is not None:
             det = replace(det, threshold=threshold)
@@ -1221,7 +1241,9 @@ class HitDetector:
         times, p, attack = self._probabilities(x)
         det = self.detection
         if self.context is not None:
-            peaks, score = self.context.score(times, p, attack)
+            peaks, score = self.context.score(
+                times, p, attack, scored_frames(len(times), self.features)
+            )
             threshold = self.context.config.threshold
         else:
             if len(p) < 3:
@@ -1301,15 +1323,17 @@ def pick_hits_in_context(
     context: RallyContext,
     detection: HitDetectConfig,
     threshold: float | None = None,
+    scored: np.ndarray | None = None,
 ) -> np.ndarray:
     """Hit times `(K,)` ascending: the candidates of `p` `(T,)` whose rally context P(hit)
     is at least `threshold` (default `context.config.threshold`), refined to their attack in
     `x` `(N,)` as `pick_hits` does with `detection`'s refinement settings, one per
-    `context.config.nms_s` (the most probable)."""
+    `context.config.nms_s` (the most probable). `scored` `(T,)` bool: the frames the
+    classifier scored (`scored_frames`; default all)."""
     threshold = context.config.threshold if threshold is None else float(threshold)
     if not 0.0 < threshold < 1.0:
         raise ValueError(f"threshold must be in (0, 1), got {threshold}")
-    peaks, probability = context.score(times, p, attack)
+    peaks, probability = context.score(times, p, attack, scored)
     keep = probability >= threshold
     return _refine_kept(
         x, sample_rate, times[peaks[keep]], probability[keep], detection, context.config.nms_s
@@ -1417,6 +1441,7 @@ __all__ = [
     "pick_hits_in_context",
     "refine_onsets",
     "resample_for",
+    "scored_frames",
     "valid_centres",
     "window_features",
 ]
