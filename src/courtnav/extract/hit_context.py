@@ -70,7 +70,8 @@ class ContextConfig:
     or stadium, and its P(hit) can peak twice in that time; at 0.1 s the second peak was a
     candidate of its own, which the first one's context read as a neighbouring sound.
     `sure_threshold` (None: off) is the window P(hit) at which a candidate is kept whatever
-    its context says.
+    its context says; 0.95 was set after seeing the shared ATP clips' figures, and on the
+    synthetic tracks alone a higher one would have been chosen (docs/results.md).
     """
 
     candidate_threshold: float = 0.05
