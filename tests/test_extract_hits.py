@@ -696,7 +696,7 @@ def test_real_broadcasts_get_no_flood_of_detections(real, synthetic_model):
     "ClipVariety) gave these 4 clear real hits P(hit) 0.02, 0.10, 0.05, 0.28 and found 2 of "
     "the 23 marked in bench/real_events.py; with session 9's renderer (training seed 0) "
     "0.97, 0.99, 0.09, 0.27 and 4 of 23, the rally context turning down hits it is sure of; "
-    "with session 10's context (seed 0) 7 of 23, yet of these four only atp_artlabss_3's "
+    "with session 10's context (seed 0) 6 of 23, yet of these four only atp_artlabss_3's "
     "serve (atp_artlabss_4's is timed 63 ms late, at 0.151 s); strict, so closing the gap "
     "fails this marker and it must then become a plain test",
     strict=True,

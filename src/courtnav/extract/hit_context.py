@@ -70,8 +70,9 @@ class ContextConfig:
     or stadium, and its P(hit) can peak twice in that time; at 0.1 s the second peak was a
     candidate of its own, which the first one's context read as a neighbouring sound.
     `sure_threshold` (None: off) is the window P(hit) at which a candidate is kept whatever
-    its context says; 0.95 was set after seeing the shared ATP clips' figures, and on the
-    synthetic tracks alone a higher one would have been chosen (docs/results.md).
+    its context says. At 0.98 it costs about 0.001 of the cross-validated F1 on the
+    synthetic tracks (two training seeds); 0.95 cost 0.005-0.006 and found one real hit
+    more (docs/results.md).
     """
 
     candidate_threshold: float = 0.05
@@ -83,7 +84,7 @@ class ContextConfig:
     strong_threshold: float = 0.3
     threshold: float = 0.5
     regularisation: float = 0.1
-    sure_threshold: float | None = 0.95
+    sure_threshold: float | None = 0.98
 
     def __post_init__(self) -> None:
         owner = "ContextConfig"
