@@ -10,6 +10,7 @@ from courtnav.extract.hit_context import (
     RallyContext,
     candidate_peaks,
     context_features,
+    track_candidates,
 )
 
 STEP = 0.01
@@ -158,6 +159,12 @@ def test_features_look_at_the_scored_frames_only():
         context_features(times, p, attack, peaks, CFG, scored[:-1])
     with pytest.raises(ValueError, match="scored frames"):
         context_features(times, p, attack, np.array([1]), CFG, scored)
+    # A track's candidates are those within the scored frames, with their features.
+    bump(p, times, 9.97, 0.6)  # in the last, unscored frames
+    peaks, features = track_candidates(times, p, attack, CFG, scored)
+    assert times[peaks].tolist() == [2.0]
+    np.testing.assert_array_equal(features, skipped)
+    assert len(track_candidates(times, p, attack, CFG)[0]) == 2
 
 
 def test_context_tells_hits_from_bounces_that_sound_alike():

@@ -53,6 +53,7 @@ __all__ = [
     "RallyContext",
     "candidate_peaks",
     "context_features",
+    "track_candidates",
 ]
 
 _NEIGHBOURS = 2  # strong neighbours on each side
@@ -220,6 +221,21 @@ def context_features(
     return out
 
 
+def track_candidates(
+    times: np.ndarray,
+    p: np.ndarray,
+    attack: np.ndarray,
+    config: ContextConfig,
+    scored: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A track's candidates within its `scored` frames (default all) and their context:
+    `(peaks (K,), features (K, config.feature_dim))`."""
+    peaks = candidate_peaks(times, p, config)
+    if scored is not None and peaks.size:
+        peaks = peaks[np.asarray(scored, dtype=bool)[peaks]]
+    return peaks, context_features(times, p, attack, peaks, config, scored)
+
+
 class RallyContext:
     """A fitted context model: z-scoring `(F,)`, logistic weights `(F,)` and bias."""
 
@@ -312,10 +328,7 @@ class RallyContext:
     ) -> tuple[np.ndarray, np.ndarray]:
         """A track's candidates and their P(hit) in context: `(peaks (K,), probabilities
         (K,))`. `scored` `(T,)` bool marks the frames the classifier scored (default all)."""
-        peaks = candidate_peaks(times, p, self.config)
-        if scored is not None and peaks.size:
-            peaks = peaks[np.asarray(scored, dtype=bool)[peaks]]
-        features = context_features(times, p, attack, peaks, self.config, scored)
+        peaks, features = track_candidates(times, p, attack, self.config, scored)
         return peaks, self.keep_sure(np.asarray(p)[peaks], self.probabilities(features))
 
     def arrays(self) -> dict[str, np.ndarray]:

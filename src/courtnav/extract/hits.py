@@ -72,8 +72,7 @@ from courtnav.extract.hit_adapt import (
 from courtnav.extract.hit_context import (
     ContextConfig,
     RallyContext,
-    candidate_peaks,
-    context_features,
+    track_candidates,
 )
 from courtnav.model_file import load_weights, metadata_json, read_safetensors, write_safetensors
 
@@ -1029,11 +1028,10 @@ class HitDetector:
             x = _read_clip(track.path, self.features)
             times, p, attack = self._probabilities(x)
             scored = scored_frames(len(times), self.features)
-            peaks = candidate_peaks(times, p, config)
-            peaks = peaks[scored[peaks]]
+            peaks, features = track_candidates(times, p, attack, config, scored)
             near = np.abs(times[peaks][:, None] - track.hits[None, :]) <= tolerance
             curves.append((x, times, p, attack, peaks, track.hits))
-            feats.append(context_features(times, p, attack, peaks, config, scored))
+            feats.append(features)
             labels.append(near.any(axis=1).astype(np.int64))
             if progress is not None:
                 progress(len(curves), len(tracks))
@@ -1055,8 +1053,8 @@ class HitDetector:
             for g in np.unique(group):
                 model = fit(np.flatnonzero(group != g))
                 for k in np.flatnonzero(group == g):
-                    own_p = curves[k][2][curves[k][4]]
-                    held_out[k] = model.keep_sure(own_p, model.probabilities(feats[k]))
+                    _, _, p, _, peaks, _ = curves[k]
+                    held_out[k] = model.keep_sure(p[peaks], model.probabilities(feats[k]))
 
             def f1(threshold: float, plain: bool = False) -> float:
                 tp = fp = fn = 0
