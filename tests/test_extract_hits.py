@@ -442,7 +442,7 @@ def write_clean_tracks(root: Path, seeds) -> Path:
 def with_context(tiny, tmp_path_factory) -> HitDetector:
     root = tmp_path_factory.mktemp("rallies")
     detector = HitDetector.load(tiny.save(root / "tiny.safetensors"))
-    # Without the sure rule: one bounce of these tracks has a window P(hit) over 0.95 for
+    # Without the sure rule: a bounce of these tracks has a window P(hit) over 0.98 for
     # the tiny classifier, and these tests are of what the context itself tells apart.
     config = ContextConfig(sure_threshold=None)
     detector.fit_context(write_clean_tracks(root / "tracks", (21, 22, 23, 24)), config=config)
