@@ -154,3 +154,101 @@ def detect(
     typer.echo(f"{len(hits)} hits in {video}")
     for t in hits:
         typer.echo(f"{t:10.3f}")
+
+
+@app.command("tune")
+def tune(
+    model: Path = typer.Argument(..., help="Model file from `courtnav hits train`."),
+    marked_dir: Path = typer.Argument(
+        ...,
+        help="Directory of your own broadcasts' sound (videos or audio files) with labels.csv "
+        "(file,t): one row per hit as heard, in seconds; every hit in a file must be marked.",
+    ),
+    clips: Path = typer.Option(
+        ...,
+        "--clips",
+        help="The synthetic clips the model was trained on (`courtnav synth hits`): a sample "
+        "of them keeps what it learnt there, and their rallies/ refit its rally context.",
+    ),
+    out: Path = typer.Option(..., "--out", help="Tuned model file to write (.safetensors)."),
+    epochs: int = typer.Option(6, min=1, max=100, help="Tuning epochs."),
+    seed: int = typer.Option(0, min=0, help="Seed: the same seed and data give the same model."),
+    keep_context: bool = typer.Option(
+        False,
+        "--keep-context",
+        help="Keep the model's rally context as it is instead of fitting it again on "
+        "CLIPS/rallies (faster; it was fitted for the untuned network).",
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print a JSON summary instead of text."),
+) -> None:
+    """Tune a trained hit detector on hits marked in your own broadcasts' sound."""
+    from courtnav.extract.hit_tune import MarkedTrack, TuneConfig, tune_detector
+    from courtnav.extract.hits import HitDetector
+    from courtnav.extract.media import read_audio
+    from courtnav.synth.audio import read_hit_clips
+    from courtnav.synth.rally_tracks import RALLIES_DIR, read_rally_tracks
+
+    if out.exists() and out.is_dir():
+        raise UserError(f"{out}: is a directory; give a model file path")
+    detector = HitDetector.load(model)
+    rate = detector.features.sample_rate
+    sound: dict[Path, object] = {}  # samples, read once while labels.csv is checked
+
+    def duration_of(path: Path) -> float:
+        sound[path] = read_audio(path, rate, mono=True)[0]
+        return len(sound[path]) / rate
+
+    try:
+        marked = [
+            MarkedTrack(sound[t.path], rate, t.hits)
+            for t in read_rally_tracks(marked_dir, duration_of)
+        ]
+        synthetic = read_hit_clips(clips)
+    except (FileNotFoundError, ValueError) as exc:
+        raise UserError(str(exc)) from exc
+    if not marked:
+        raise UserError(f"{marked_dir}: labels.csv lists no files")
+    rallies = clips / RALLIES_DIR
+    refit = not keep_context and (rallies / "labels.csv").is_file()
+    console = Console(stderr=True)
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[unit]} {task.completed}/{task.total}"),
+        TextColumn("{task.fields[loss]}"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=as_json,
+    ) as bar:
+        task = bar.add_task(
+            f"tuning on {marked_dir}", total=epochs, unit="epoch", loss="reading clips"
+        )
+
+        def tick(epoch: int, total: int, loss: float) -> None:
+            bar.update(task, completed=epoch, loss=f"loss {loss:.4f}")
+
+        tuned = tune_detector(
+            detector, marked, synthetic, TuneConfig(epochs=epochs, seed=seed), tick
+        )
+        if refit:
+            context_task = bar.add_task(
+                "fitting the rally context", total=None, unit="track", loss=""
+            )
+            tuned.fit_context(
+                rallies,
+                seed=seed,
+                progress=lambda done, total: bar.update(context_task, completed=done, total=total),
+            )
+    tuned.save(out)
+    summary = {
+        "model": str(out),
+        **{k: tuned.info["tuned"][k] for k in ("tracks", "hits", "seconds")},
+        "context": "refitted" if refit else ("kept" if tuned.context is not None else None),
+    }
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    typer.echo(
+        f"saved {out}: tuned on {summary['hits']} marked hits in {summary['tracks']} files "
+        f"({summary['seconds']:.0f} s of sound); rally context {summary['context'] or 'none'}"
+    )

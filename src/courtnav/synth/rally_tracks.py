@@ -109,12 +109,23 @@ def write_rally_tracks(
     return out
 
 
-def read_rally_tracks(directory: str | os.PathLike) -> list[RallyTrack]:
+def _audio_duration(path: Path) -> float:
+    try:
+        return float(sf.info(str(path)).duration)
+    except (sf.LibsndfileError, RuntimeError) as exc:
+        raise ValueError(f"{path}: cannot be read as audio ({exc})") from exc
+
+
+def read_rally_tracks(
+    directory: str | os.PathLike, duration_of: Callable[[Path], float] = _audio_duration
+) -> list[RallyTrack]:
     """The labelled tracks of `directory` in labels.csv order of first appearance.
 
-    Raises FileNotFoundError for a missing directory, labels.csv or track, and ValueError
-    naming the line for anything malformed (a bad header, a time that is not a finite
-    number >= 0, a time past the track's end).
+    `duration_of` gives a track's length in seconds (default: the audio file's, by
+    soundfile; a caller reading videos passes its own) and raises ValueError for a file it
+    cannot read. Raises FileNotFoundError for a missing directory, labels.csv or track, and
+    ValueError naming the line for anything malformed (a bad header, a time that is not a
+    finite number >= 0, a time past the track's end).
     """
     root = Path(directory)
     labels_path = root / "labels.csv"
@@ -145,10 +156,7 @@ def read_rally_tracks(directory: str | os.PathLike) -> list[RallyTrack]:
             path = root / name
             if not path.is_file():
                 raise FileNotFoundError(f"{where}: track {path} does not exist")
-            try:
-                durations[name] = sf.info(str(path)).duration
-            except (sf.LibsndfileError, RuntimeError) as exc:
-                raise ValueError(f"{path}: cannot be read as audio ({exc})") from exc
+            durations[name] = duration_of(path)
             hits[name] = []
         if not text:
             continue
