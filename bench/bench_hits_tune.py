@@ -85,7 +85,7 @@ def main() -> None:
             marked = [t for name, t in tracks.items() if name != left_out]
             tuned = tune_detector(base, marked, synthetic, TuneConfig(seed=seed))
             if args.refit_context is not None:
-                tuned.fit_context(args.refit_context, seed=seed)
+                tuned.fit_context(args.refit_context, tuned.context.config, seed=seed)
             found = tuned.detect(tracks[left_out].samples, rate)
             reports[left_out] = [(float(t), "sound") for t in found]
             print(left_out, np.round(found, 3).tolist(), file=sys.stderr, flush=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +15,19 @@ from typer.testing import CliRunner
 
 from courtnav.cli.hits import app
 from courtnav.errors import UserError
+from courtnav.extract.hit_context import ContextConfig
 from courtnav.extract.hit_tune import MarkedTrack, TuneConfig, marked_windows, tune_detector
 from courtnav.extract.hits import HitDetector, HitFeatureConfig
 from courtnav.synth.audio import bounce_sound, hit_sound, read_hit_clips
-from test_extract_hits import SR, TINY, clean_track, noise, place, write_clean_clips
+from test_extract_hits import (
+    SR,
+    TINY,
+    clean_track,
+    noise,
+    place,
+    write_clean_clips,
+    write_clean_tracks,
+)
 
 CFG = HitFeatureConfig()
 FAST = TuneConfig(epochs=3, marked_weight=20, synthetic_clips=40)
@@ -159,6 +169,38 @@ def test_cli_tune_writes_a_model_that_loads(tiny, clean, tmp_path):
     assert summary["tracks"] == 2 and summary["hits"] == 6 and summary["context"] is None
     loaded = HitDetector.load(out)
     assert loaded.info["tuned"]["config"]["epochs"] == 2
+
+
+def test_cli_tune_refits_the_rally_context_unless_kept(tiny, clean, tmp_path):
+    clips = tmp_path / "clips"
+    shutil.copytree(clean, clips)
+    write_clean_tracks(clips / "rallies", (21, 22))
+    with_context = HitDetector.load(tiny.save(tmp_path / "tiny.safetensors"))
+    # A low candidate floor: the tuned tiny network gives most clean bounces P(hit) under
+    # the default 0.05, and a context needs candidates of both kinds.
+    config = ContextConfig(candidate_threshold=0.005, sure_threshold=None)
+    with_context.fit_context(clips / "rallies", config)
+    model = with_context.save(tmp_path / "ctx.safetensors")
+    marked = write_marked(tmp_path / "marked", (41,))
+    runs = {}
+    for flags in ([], ["--keep-context"]):
+        out = tmp_path / f"tuned{len(flags)}.safetensors"
+        result = CliRunner().invoke(
+            app,
+            ["tune", str(model), str(marked), "--clips", str(clips), "--out", str(out)]
+            + ["--epochs", "2", "--json", *flags],
+        )
+        assert result.exit_code == 0, result.output
+        runs[len(flags)] = (
+            json.loads(result.stdout.strip().splitlines()[-1]),
+            HitDetector.load(out),
+        )
+    (refit, refitted), (keep, kept) = runs[0], runs[1]
+    assert refit["context"] == "refitted" and keep["context"] == "kept"
+    assert np.array_equal(kept.context.weight, with_context.context.weight)
+    assert not np.array_equal(refitted.context.weight, with_context.context.weight)
+    assert refitted.info["context"]["tracks"] == 2
+    assert refitted.context.config.candidate_threshold == 0.005
 
 
 @pytest.mark.parametrize(

@@ -177,7 +177,7 @@ def tune(
         False,
         "--keep-context",
         help="Keep the model's rally context as it is instead of fitting it again on "
-        "CLIPS/rallies (faster; it was fitted for the untuned network).",
+        "CLIPS/rallies with its settings (faster; but it was fitted for the untuned network).",
     ),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary instead of text."),
 ) -> None:
@@ -209,7 +209,7 @@ def tune(
     if not marked:
         raise UserError(f"{marked_dir}: labels.csv lists no files")
     rallies = clips / RALLIES_DIR
-    refit = not keep_context and (rallies / "labels.csv").is_file()
+    refit = not keep_context and detector.context is not None and (rallies / "labels.csv").is_file()
     console = Console(stderr=True)
     with Progress(
         TextColumn("{task.description}"),
@@ -236,6 +236,7 @@ def tune(
             )
             tuned.fit_context(
                 rallies,
+                tuned.context.config,
                 seed=seed,
                 progress=lambda done, total: bar.update(context_task, completed=done, total=total),
             )
