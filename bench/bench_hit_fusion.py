@@ -122,9 +122,40 @@ def sweep(matches: list[dict], base: FusionConfig) -> list[dict]:
     return sorted(rows, key=lambda r: -r["f1"])
 
 
-def real(root: Path, detector, events_model, config: FusionConfig) -> dict:
+def real_ball(path: Path, events_model) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """A real clip's ball-track candidates and the ball track's own hits, from `courtnav
+    extract`'s court, ball and player stages."""
     from check_ball_real import pipeline_tracks
-    from courtnav.extract.media import probe, read_audio
+    from courtnav.extract.media import probe
+
+    tracks, info = pipeline_tracks(path), probe(path)
+    ok = tracks["ball_visible"].to_numpy(dtype=bool)
+    uv = np.where(ok[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=float), np.nan)
+    t = tracks["t"].to_numpy(dtype=np.float64)
+    found = events_model.find_events(t, uv, info.height, info.width)
+    return ball_candidates(events_model, t, uv, info.height, info.width), found
+
+
+def real_reports(x, rate, detector, ball, found, config: FusionConfig) -> dict[str, list]:
+    """One real clip's hit reports `[(t, clock)]` from the sound, the ball track and both."""
+    sound_t, sound_p, threshold = detector.candidates(x, rate)
+    cfg = replace(config, sound_threshold=threshold)
+    tables = {
+        "sound": fuse_hit_table(sound_t, sound_p, ball, sound_only(cfg)),
+        "ball": pd.DataFrame({"t": found.loc[found["kind"] == "hit", "t"], "source": "ball"}),
+        "fused": fuse_hit_table(sound_t, sound_p, ball, cfg),
+    }
+    return {
+        k: [
+            (float(t), "picture" if s == "ball" else "sound")
+            for t, s in zip(table["t"], table["source"], strict=True)
+        ]
+        for k, table in tables.items()
+    }
+
+
+def real(root: Path, detector, events_model, config: FusionConfig) -> dict:
+    from courtnav.extract.media import read_audio
     from real_events import REAL_EVENTS, score_hits
 
     reports: dict[str, dict] = {"sound": {}, "ball": {}, "fused": {}}
@@ -133,24 +164,9 @@ def real(root: Path, detector, events_model, config: FusionConfig) -> dict:
         if not path.is_file():
             continue
         x, rate = read_audio(path, detector.features.sample_rate, mono=True)
-        sound_t, sound_p, threshold = detector.candidates(x, rate)
-        tracks, info = pipeline_tracks(path), probe(path)
-        ok = tracks["ball_visible"].to_numpy(dtype=bool)
-        uv = np.where(ok[:, None], tracks[["ball_u", "ball_v"]].to_numpy(dtype=float), np.nan)
-        t = tracks["t"].to_numpy(dtype=np.float64)
-        ball = ball_candidates(events_model, t, uv, info.height, info.width)
-        found = events_model.find_events(t, uv, info.height, info.width)
-        cfg = replace(config, sound_threshold=threshold)
-        tables = {
-            "sound": fuse_hit_table(sound_t, sound_p, ball, sound_only(cfg)),
-            "ball": pd.DataFrame({"t": found.loc[found["kind"] == "hit", "t"], "source": "ball"}),
-            "fused": fuse_hit_table(sound_t, sound_p, ball, cfg),
-        }
-        for k, table in tables.items():
-            reports[k][name] = [
-                (float(t), "picture" if s == "ball" else "sound")
-                for t, s in zip(table["t"], table["source"], strict=True)
-            ]
+        ball, found = real_ball(path, events_model)
+        for k, rep in real_reports(x, rate, detector, ball, found, config).items():
+            reports[k][name] = rep
     return {k: score_hits(v) for k, v in reports.items()}
 
 

@@ -6,6 +6,8 @@ the clip left out; the found and reported hits are scored against the marks as
 bench_hits.py scores them (a report counts from 50 ms before to 200 ms after a marked
 contact). The tuned detector keeps its rally context unless `--refit-context` names the
 synthetic rally tracks to fit it on again. The untuned detector is scored in the same run.
+With `--events-model`, the hits fused with the ball track (`extract.hit_fusion`, as
+bench_hit_fusion.py runs it on these clips) are scored too.
 
 A mark here is the contact seen in the frames. The tuning wants the hit as heard, so each
 mark is moved to the sharpest attack in the sound 50 ms before to 200 ms after it (where the
@@ -14,7 +16,7 @@ scoring looks for it): what a listener marking the sound would put down.
 Run with::
 
     python bench/bench_hits_tune.py --model M --clips C --real ../shared/real \
-        [--seeds 0 1] [--refit-context C/rallies]
+        [--seeds 0 1] [--refit-context C/rallies] [--events-model E]
 """
 
 from __future__ import annotations
@@ -32,6 +34,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_hit_fusion import real_ball, real_reports
+from courtnav.extract.ball_events import BallEventModel
+from courtnav.extract.hit_fusion import FusionConfig
 from courtnav.extract.hit_tune import MarkedTrack, TuneConfig, tune_detector
 from courtnav.extract.hits import HitDetector, attack_strength
 from courtnav.extract.media import read_audio
@@ -50,13 +55,20 @@ def heard_times(x: np.ndarray, rate: int, marks: np.ndarray) -> np.ndarray:
     return np.asarray(out)
 
 
-def scores(detector: HitDetector, tracks: dict[str, MarkedTrack]) -> dict:
-    reports = {
-        name: [(float(t), "sound") for t in detector.detect(t.samples, t.sample_rate)]
-        for name, t in tracks.items()
-    }
+def summary(reports: dict[str, list]) -> dict:
     out = score_hits(reports)
     return {k: out[k] for k in ("hits", "found", "reported", "at_bounce", "other")}
+
+
+def clip_reports(detector: HitDetector, track: MarkedTrack, ball) -> dict[str, list]:
+    """One clip's hit reports `[(t, clock)]`: the sound's, and fused with its ball track
+    (`ball`: bench_hit_fusion.real_ball's, or None)."""
+    found = detector.detect(track.samples, track.sample_rate)
+    out = {"sound": [(float(t), "sound") for t in found]}
+    if ball is not None:
+        fused = real_reports(track.samples, track.sample_rate, detector, *ball, FusionConfig())
+        out["fused"] = fused["fused"]
+    return out
 
 
 def main() -> None:
@@ -66,17 +78,28 @@ def main() -> None:
     ap.add_argument("--real", type=Path, required=True)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--refit-context", type=Path, default=None)
+    ap.add_argument("--events-model", type=Path, default=None, help="also fuse with the ball")
     args = ap.parse_args()
 
     base = HitDetector.load(args.model)
+    events_model = BallEventModel.load(args.events_model) if args.events_model else None
     rate = base.features.sample_rate
-    tracks = {}
+    tracks, balls = {}, {}
     for name in REAL_EVENTS:
         path = args.real / "tennis" / "clips" / f"{name}.mp4"
         x, _ = read_audio(path, rate, mono=True)
         tracks[name] = MarkedTrack(x, rate, heard_times(x, rate, event_times(name, "hit")))
+        balls[name] = real_ball(path, events_model) if events_model is not None else None
     synthetic = read_hit_clips(args.clips)
-    result = {"untuned": scores(base, tracks), "tuned": {}}
+
+    def score(reports: dict[str, dict[str, list]]) -> dict:
+        kinds = next(iter(reports.values())).keys()
+        return {k: summary({name: r[k] for name, r in reports.items()}) for k in kinds}
+
+    result = {
+        "untuned": score({name: clip_reports(base, t, balls[name]) for name, t in tracks.items()}),
+        "tuned": {},
+    }
     print(json.dumps({"untuned": result["untuned"]}), file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     for seed in args.seeds:
@@ -86,13 +109,9 @@ def main() -> None:
             tuned = tune_detector(base, marked, synthetic, TuneConfig(seed=seed))
             if args.refit_context is not None:
                 tuned.fit_context(args.refit_context, tuned.context.config, seed=seed)
-            found = tuned.detect(tracks[left_out].samples, rate)
-            reports[left_out] = [(float(t), "sound") for t in found]
-            print(left_out, np.round(found, 3).tolist(), file=sys.stderr, flush=True)
-        out = score_hits(reports)
-        result["tuned"][seed] = {
-            k: out[k] for k in ("hits", "found", "reported", "at_bounce", "other")
-        }
+            reports[left_out] = clip_reports(tuned, tracks[left_out], balls[left_out])
+            print(left_out, reports[left_out], file=sys.stderr, flush=True)
+        result["tuned"][seed] = score(reports)
         print(json.dumps({seed: result["tuned"][seed]}), file=sys.stderr, flush=True)
     result["seconds"] = round(time.perf_counter() - t0, 1)
     print(json.dumps(result))

@@ -30,7 +30,8 @@ def train(
         "--adapt",
         help="A broadcast video (or audio file) whose sound to adapt the detector to, no "
         "labels needed: the videos you will extract. Repeat for more. Synthetic clips alone "
-        "give a detector that hears few real hits.",
+        "give a detector that hears few real hits; hits you mark (`courtnav hits tune`) "
+        "did more for it on real clips than this did.",
     ),
     adapt_weight: float = typer.Option(
         0.3, min=0.0, max=10.0, help="Weight of the adaptation (0: none)."
