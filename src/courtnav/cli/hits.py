@@ -17,6 +17,20 @@ app = typer.Typer(
 )
 
 
+def _progress(as_json: bool) -> Progress:
+    """A progress bar on stderr whose tasks carry `unit` and `losses` fields; gone when
+    done with --json, so that stdout and the terminal hold only the summary."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[unit]} {task.completed}/{task.total}"),
+        TextColumn("{task.fields[losses]}"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        transient=as_json,
+    )
+
+
 @app.command("train")
 def train(
     clips_dir: Path = typer.Argument(
@@ -47,16 +61,7 @@ def train(
     rate = HitFeatureConfig().sample_rate
     # Read first, so that an unreadable video fails before the long part.
     adapt_to = [read_audio(path, rate, mono=True) for path in adapt]
-    console = Console(stderr=True)
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.fields[unit]} {task.completed}/{task.total}"),
-        TextColumn("{task.fields[losses]}"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=as_json,
-    ) as bar:
+    with _progress(as_json) as bar:
         task = bar.add_task(
             f"training on {clips_dir}", total=epochs, unit="epoch", losses="reading clips"
         )
@@ -211,29 +216,20 @@ def tune(
         raise UserError(f"{marked_dir}: labels.csv lists no files")
     rallies = clips / RALLIES_DIR
     refit = not keep_context and detector.context is not None and (rallies / "labels.csv").is_file()
-    console = Console(stderr=True)
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.fields[unit]} {task.completed}/{task.total}"),
-        TextColumn("{task.fields[loss]}"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=as_json,
-    ) as bar:
+    with _progress(as_json) as bar:
         task = bar.add_task(
-            f"tuning on {marked_dir}", total=epochs, unit="epoch", loss="reading clips"
+            f"tuning on {marked_dir}", total=epochs, unit="epoch", losses="reading clips"
         )
 
         def tick(epoch: int, total: int, loss: float) -> None:
-            bar.update(task, completed=epoch, loss=f"loss {loss:.4f}")
+            bar.update(task, completed=epoch, losses=f"loss {loss:.4f}")
 
         tuned = tune_detector(
             detector, marked, synthetic, TuneConfig(epochs=epochs, seed=seed), tick
         )
         if refit:
             context_task = bar.add_task(
-                "fitting the rally context", total=None, unit="track", loss=""
+                "fitting the rally context", total=None, unit="track", losses=""
             )
             tuned.fit_context(
                 rallies,
