@@ -18,7 +18,9 @@ synthetic training clips so that it keeps what it learnt there:
 The normalisation stays the detector's (the features the rally context reads do not move),
 and the rally context is refitted on the synthetic rally tracks when they are given, since
 it was fitted for the old network's probabilities. Leave-one-clip-out on the 7 shared ATP
-clips measures what it gains on a broadcast not marked (`bench/bench_hits_tune.py`).
+clips measures what it gains on a broadcast not marked (`bench/bench_hits_tune.py`): tuned
+on the other clips' 17-21 hits, 9-11 of the 23 hits found by sound, against 6, with 13-18
+reports against 7 (docs/results.md).
 """
 
 from __future__ import annotations
