@@ -15,9 +15,10 @@ synthetic training clips so that it keeps what it learnt there:
 - the marked windows are drawn `marked_weight` times as often as the synthetic ones (a few
   dozen marked hits beside thousands of synthetic ones would otherwise change nothing).
 
-The normalisation stays the detector's (the features the rally context reads do not move),
-and the rally context is refitted on the synthetic rally tracks when they are given, since
-it was fitted for the old network's probabilities. Leave-one-clip-out on the 7 shared ATP
+The normalisation stays the detector's, since the network's weights were learnt on windows
+z-scored that way. The rally context is carried over as it is; `courtnav hits tune` then
+fits it again on the synthetic rally tracks (`HitDetector.fit_context`), since it was
+fitted for the untuned network's probabilities. Leave-one-clip-out on the 7 shared ATP
 clips measures what it gains on a broadcast not marked (`bench/bench_hits_tune.py`): tuned
 on the other clips' 17-21 hits, 9-11 of the 23 hits found by sound, against 6, with 13-18
 reports against 7 (docs/results.md).
@@ -35,6 +36,19 @@ import torch
 from torch import nn
 
 from courtnav.errors import UserError
+from courtnav.extract.hits import (
+    HitDetector,
+    HitFeatureConfig,
+    HitMLP,
+    _one_thread,
+    _read_clip,
+    clip_windows,
+    frame_features,
+    refine_onsets,
+    resample_for,
+    valid_centres,
+    window_features,
+)
 
 __all__ = ["MarkedTrack", "TuneConfig", "marked_windows", "tune_detector"]
 
@@ -101,18 +115,10 @@ class TuneConfig:
 
 
 def marked_windows(
-    track: MarkedTrack, features: Any, config: TuneConfig
+    track: MarkedTrack, features: HitFeatureConfig, config: TuneConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Training windows of one marked track: `(windows (M, dim), labels (M,), onsets (K,))`,
     the onsets being the marks moved to their attack (s, at `features.sample_rate`)."""
-    from courtnav.extract.hits import (
-        frame_features,
-        refine_onsets,
-        resample_for,
-        valid_centres,
-        window_features,
-    )
-
     x = resample_for(track.samples, track.sample_rate, features)
     hits = np.asarray(track.hits, dtype=np.float64).reshape(-1)
     onsets = refine_onsets(x, features.sample_rate, hits, config.snap_s)
@@ -131,10 +137,9 @@ def marked_windows(
 
 
 def _synthetic_windows(
-    clips: Sequence[Any], features: Any, config: TuneConfig, rng: np.random.Generator
+    clips: Sequence[Any], features: HitFeatureConfig, config: TuneConfig, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    from courtnav.extract.hits import _read_clip, clip_windows
-
+    """Unaugmented windows of `config.synthetic_clips` of `clips` drawn at random."""
     picked = rng.permutation(len(clips))[: config.synthetic_clips]
     xs, ys = [np.zeros((0, features.dim), np.float32)], [np.zeros(0, np.int64)]
     for k in np.sort(picked):
@@ -150,19 +155,17 @@ def _synthetic_windows(
 
 
 def tune_detector(
-    detector: Any,
+    detector: HitDetector,
     marked: Sequence[MarkedTrack],
     synthetic: Sequence[Any] = (),
     config: TuneConfig | None = None,
     progress: Callable[[int, int, float], None] | None = None,
-) -> Any:
-    """A copy of `detector` (`extract.hits.HitDetector`) whose network has gone on training
-    on `marked` tracks and a sample of `synthetic` clips (`synth.audio.read_hit_clips`'
-    rows); the same normalisation, detection settings and rally context (refit it with
-    `fit_context`). `progress` is called with (epoch, epochs, mean loss) after each epoch.
-    UserError when the marked tracks hold no hit or no non-hit window."""
-    from courtnav.extract.hits import HitDetector, _one_thread
-
+) -> HitDetector:
+    """A copy of `detector` whose network has gone on training on `marked` tracks and a
+    sample of `synthetic` clips (`synth.audio.read_hit_clips`' rows), with the same
+    normalisation, detection settings and rally context (refit it with `fit_context`).
+    `progress` is called with (epoch, epochs, mean loss) after each epoch. UserError when
+    the marked tracks hold no hit or no non-hit window."""
     config = config if config is not None else TuneConfig()
     features = detector.features
     parts = [marked_windows(track, features, config) for track in marked]
@@ -183,7 +186,7 @@ def tune_detector(
     pool = np.concatenate(
         [np.arange(len(sx)), np.tile(np.arange(len(sx), len(x)), config.marked_weight)]
     )
-    model = type(detector.model)(features.dim, float(detector.model.net[2].p))
+    model = HitMLP(features.dim, float(detector.model.net[2].p))
     model.load_state_dict(detector.model.state_dict())
     weight = torch.tensor([config.negative_weight, 1.0])
     with torch.random.fork_rng(devices=[]), _one_thread():
