@@ -72,7 +72,6 @@ def tiny(clean) -> HitDetector:
     [
         ({"epochs": 0}, "epochs"),
         ({"marked_weight": 0}, "marked_weight"),
-        ({"augment_copies": -1}, "augment_copies"),
         ({"synthetic_clips": -1}, "synthetic_clips"),
         ({"learning_rate": 0.0}, "learning_rate"),
         ({"snap_s": 0.5}, "snap_s"),
@@ -97,28 +96,6 @@ def test_marked_windows_snap_to_the_attack_and_label_around_it():
     # The bounces are non-hits: every frame of the track is a window but those near a mark.
     frames = len(range(0, len(x), CFG.hop_length))
     assert len(labels) - labels.sum() > frames - 7 * len(hits) - 20
-
-
-def test_marked_windows_of_variants_follow_the_track():
-    x, hits, _ = clean_track(7)
-    track, config = MarkedTrack(x, SR, hits), TuneConfig(augment_copies=2)
-    alone, alone_labels, _ = marked_windows(track, CFG, config)
-    windows, labels, onsets = marked_windows(track, CFG, config, np.random.default_rng(0))
-    n = len(alone_labels)
-    # The track's own windows first, then each variant's at the same frames and labels.
-    assert windows.shape == (3 * n, CFG.dim) and np.array_equal(windows[:n], alone)
-    assert np.array_equal(labels, np.tile(alone_labels, 3))
-    assert not np.allclose(windows[n : 2 * n], alone)
-    assert not np.allclose(windows[n : 2 * n], windows[2 * n :])
-    # Each variant keeps the hits where they were: its hit windows' own frame holds the attack.
-    frames = windows.reshape(3, n, CFG.n_window, CFG.frame_dim)[:, :, CFG.n_pre, -3:].max(axis=2)
-    hit = alone_labels == 1
-    for attack in frames:
-        # Each mark's three windows (its frame +-1), the sharpest of them.
-        at_marks = attack[hit].reshape(len(hits), 3).max(axis=1)
-        assert np.median(at_marks) > np.percentile(attack[~hit], 90) + 10.0
-    again, _, _ = marked_windows(track, CFG, config, np.random.default_rng(0))
-    assert np.array_equal(again, windows) and onsets.shape == hits.shape
 
 
 def test_marked_windows_without_marks_are_all_non_hits():
@@ -185,15 +162,13 @@ def test_cli_tune_writes_a_model_that_loads(tiny, clean, tmp_path):
     result = CliRunner().invoke(
         app,
         ["tune", str(model), str(marked), "--clips", str(clean), "--out", str(out)]
-        + ["--epochs", "2", "--copies", "1", "--json"],
+        + ["--epochs", "2", "--json"],
     )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["tracks"] == 2 and summary["hits"] == 6 and summary["context"] is None
-    tuned = HitDetector.load(out).info["tuned"]
-    assert tuned["config"]["epochs"] == 2 and tuned["config"]["augment_copies"] == 1
-    # Each file and its one variant: two windows at nearly every one of the 8 s's 800 frames.
-    assert 2 * 700 < tuned["marked_windows"] <= 2 * 800
+    loaded = HitDetector.load(out)
+    assert loaded.info["tuned"]["config"]["epochs"] == 2
 
 
 def test_cli_tune_refits_the_rally_context_unless_kept(tiny, clean, tmp_path):

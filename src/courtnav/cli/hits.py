@@ -178,14 +178,6 @@ def tune(
     ),
     out: Path = typer.Option(..., "--out", help="Tuned model file to write (.safetensors)."),
     epochs: int = typer.Option(6, min=1, max=100, help="Tuning epochs."),
-    copies: int = typer.Option(
-        4,
-        "--copies",
-        min=0,
-        max=50,
-        help="Broadcast-like variants of each marked file to train on as well (gain, "
-        "equalisation, room, echoes, noise; 0: the files alone).",
-    ),
     seed: int = typer.Option(0, min=0, help="Seed: the same seed and data give the same model."),
     keep_context: bool = typer.Option(
         False,
@@ -232,8 +224,9 @@ def tune(
         def tick(epoch: int, total: int, loss: float) -> None:
             bar.update(task, completed=epoch, losses=f"loss {loss:.4f}")
 
-        config = TuneConfig(epochs=epochs, augment_copies=copies, seed=seed)
-        tuned = tune_detector(detector, marked, synthetic, config, tick)
+        tuned = tune_detector(
+            detector, marked, synthetic, TuneConfig(epochs=epochs, seed=seed), tick
+        )
         if refit:
             context_task = bar.add_task(
                 "fitting the rally context", total=None, unit="track", losses=""

@@ -12,12 +12,8 @@ synthetic training clips so that it keeps what it learnt there:
   the picture is off by tens of milliseconds; the windows want the attack's frame);
 - its non-hit windows are all its frames at least `negative_gap_frames` from every mark,
   so every hit in a marked track must be marked: an unmarked one teaches "not a hit";
-- each marked track is also heard in `augment_copies` broadcast-like variants (`hits.augment`:
-  gain, equalisation, room, echoes, noise), labelled as the track, so that the network learns
-  the hits rather than the few seconds of one hall's sound they sit in;
 - the marked windows are drawn `marked_weight` times as often as the synthetic ones (a few
-  dozen marked hits beside thousands of synthetic ones would otherwise change nothing), that
-  weight shared among a track's variants.
+  dozen marked hits beside thousands of synthetic ones would otherwise change nothing).
 
 The normalisation stays the detector's, since the network's weights were learnt on windows
 z-scored that way. The rally context is carried over as it is; `courtnav hits tune` then
@@ -46,7 +42,6 @@ from courtnav.extract.hits import (
     HitMLP,
     _one_thread,
     _read_clip,
-    augment,
     clip_windows,
     frame_features,
     refine_onsets,
@@ -81,7 +76,6 @@ class TuneConfig:
     weight_decay: float = 1e-4
     batch_size: int = 256
     marked_weight: int = 50
-    augment_copies: int = 4
     synthetic_clips: int = 2000
     snap_s: float = 0.03
     jitter_frames: int = 1
@@ -95,7 +89,7 @@ class TuneConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{owner}.{name} must be an int >= 1, got {value!r}")
-        for name in ("augment_copies", "synthetic_clips", "jitter_frames", "seed"):
+        for name in ("synthetic_clips", "jitter_frames", "seed"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"{owner}.{name} must be an int >= 0, got {value!r}")
@@ -121,15 +115,10 @@ class TuneConfig:
 
 
 def marked_windows(
-    track: MarkedTrack,
-    features: HitFeatureConfig,
-    config: TuneConfig,
-    rng: np.random.Generator | None = None,
+    track: MarkedTrack, features: HitFeatureConfig, config: TuneConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Training windows of one marked track and of its `config.augment_copies` variants
-    (drawn with `rng`; none without one): `(windows (M, dim), labels (M,), onsets (K,))`, the
-    onsets being the marks moved to their attack (s, at `features.sample_rate`). The
-    variants' windows follow the track's, at the same frames with the same labels."""
+    """Training windows of one marked track: `(windows (M, dim), labels (M,), onsets (K,))`,
+    the onsets being the marks moved to their attack (s, at `features.sample_rate`)."""
     x = resample_for(track.samples, track.sample_rate, features)
     hits = np.asarray(track.hits, dtype=np.float64).reshape(-1)
     onsets = refine_onsets(x, features.sample_rate, hits, config.snap_s)
@@ -143,20 +132,8 @@ def marked_windows(
         dist = np.full(len(centres), np.iinfo(np.int64).max)
     keep = (dist <= config.jitter_frames) | (dist >= config.negative_gap_frames)
     centres, dist = centres[keep], dist[keep]
-    sounds = [x]
-    if rng is not None:
-        # `augment` keeps every sample in place, so the marks hold for each variant; its gate
-        # (quiet before some moment) stays ahead of the first hit.
-        first = float(onsets.min()) if onsets.size else None
-        sounds += [
-            augment(x, features.sample_rate, rng, onset_s=first)
-            for _ in range(config.augment_copies)
-        ]
-    windows = np.concatenate(
-        [window_features(frame_features(s, features), centres, features) for s in sounds]
-    )
-    labels = np.tile((dist <= config.jitter_frames).astype(np.int64), len(sounds))
-    return windows, labels, onsets
+    windows = window_features(frame_features(x, features), centres, features)
+    return windows, (dist <= config.jitter_frames).astype(np.int64), onsets
 
 
 def _synthetic_windows(
@@ -191,9 +168,7 @@ def tune_detector(
     the marked tracks hold no hit or no non-hit window."""
     config = config if config is not None else TuneConfig()
     features = detector.features
-    # Its own stream, so that the synthetic sample and the batches do not hang on the copies.
-    variant_rng = np.random.default_rng([config.seed, 1])
-    parts = [marked_windows(track, features, config, variant_rng) for track in marked]
+    parts = [marked_windows(track, features, config) for track in marked]
     mx = np.concatenate([np.zeros((0, features.dim), np.float32)] + [p[0] for p in parts])
     my = np.concatenate([np.zeros(0, np.int64)] + [p[1] for p in parts])
     if not (np.any(my == 1) and np.any(my == 0)):
@@ -207,10 +182,10 @@ def tune_detector(
         ((np.concatenate([sx, mx]) - detector.mean) / detector.std).astype(np.float32)
     )
     y = torch.from_numpy(np.concatenate([sy, my]))
-    # Every epoch sees each synthetic window once and each marked frame `marked_weight` times,
-    # shared among the track and its variants.
-    repeats = max(1, round(config.marked_weight / (1 + config.augment_copies)))
-    pool = np.concatenate([np.arange(len(sx)), np.tile(np.arange(len(sx), len(x)), repeats)])
+    # Every epoch sees each synthetic window once and each marked one `marked_weight` times.
+    pool = np.concatenate(
+        [np.arange(len(sx)), np.tile(np.arange(len(sx), len(x)), config.marked_weight)]
+    )
     model = HitMLP(features.dim, float(detector.model.net[2].p))
     model.load_state_dict(detector.model.state_dict())
     weight = torch.tensor([config.negative_weight, 1.0])
