@@ -1,11 +1,11 @@
 """Tuning a trained hit detector on hits marked in the user's own broadcasts.
 
 The detector learns from synthetic clips, and real broadcast sound differs from them (the
-hall, the microphones, the players): on the shared ATP clips it hears a quarter of the hits
-that a listener does. A user who marks the hits in a few seconds of their own footage can
-close much of that gap. `tune_detector` goes on training the detector's network from its
-trained weights on windows of those marked tracks, mixed with windows of a sample of its
-synthetic training clips so that it keeps what it learnt there:
+hall, the microphones, the players): on the shared ATP clips it hears an eighth to a
+quarter of the hits that a listener does. A user who marks the hits in a few seconds of
+their own footage can close much of that gap. `tune_detector` goes on training the
+detector's network from its trained weights on windows of those marked tracks, mixed with
+windows of a sample of its synthetic training clips so that it keeps what it learnt there:
 
 - a marked track's hit windows are the frames within `jitter_frames` of each mark, after
   the mark is moved to the sharpest attack within `snap_s` (a mark placed by ear or from
@@ -20,8 +20,8 @@ z-scored that way. The rally context is carried over as it is; `courtnav hits tu
 fits it again on the synthetic rally tracks (`HitDetector.fit_context`), since it was
 fitted for the untuned network's probabilities. Leave-one-clip-out on the 7 shared ATP
 clips measures what it gains on a broadcast not marked (`bench/bench_hits_tune.py`): tuned
-on the other clips' 17-21 hits, 9-11 of the 23 hits found by sound, against 6, with 13-18
-reports against 7 (docs/results.md).
+on the other clips' 17-21 hits, 9-11 of the 23 hits found by sound, against 3-6 untuned
+(two base classifiers), with 13-18 reports against 4-7 (docs/results.md).
 """
 
 from __future__ import annotations
