@@ -3,7 +3,7 @@
 The detector learns from synthetic clips, and real broadcast sound differs from them (the
 hall, the microphones, the players): on the shared ATP clips it hears an eighth to a
 quarter of the hits that a listener does. A user who marks the hits in a few seconds of
-their own footage can close much of that gap. `tune_detector` goes on training the
+their own footage can close part of that gap. `tune_detector` goes on training the
 detector's network from its trained weights on windows of those marked tracks, mixed with
 windows of a sample of its synthetic training clips so that it keeps what it learnt there:
 
