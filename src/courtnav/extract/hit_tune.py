@@ -40,6 +40,7 @@ from courtnav.extract.hits import (
     HitDetector,
     HitFeatureConfig,
     HitMLP,
+    _int_at_least,
     _one_thread,
     _read_clip,
     clip_windows,
@@ -86,13 +87,9 @@ class TuneConfig:
     def __post_init__(self) -> None:
         owner = "TuneConfig"
         for name in ("epochs", "batch_size", "marked_weight", "negative_gap_frames"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{owner}.{name} must be an int >= 1, got {value!r}")
+            _int_at_least(owner, name, getattr(self, name), 1)
         for name in ("synthetic_clips", "jitter_frames", "seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"{owner}.{name} must be an int >= 0, got {value!r}")
+            _int_at_least(owner, name, getattr(self, name), 0)
         if self.negative_gap_frames <= self.jitter_frames:
             raise ValueError(
                 f"{owner}.negative_gap_frames ({self.negative_gap_frames}) must exceed "

@@ -92,9 +92,13 @@ def _finite_positive(owner: str, name: str, value: float) -> None:
         raise ValueError(f"{owner}.{name} must be > 0, got {value}")
 
 
+def _int_at_least(owner: str, name: str, value: int, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{owner}.{name} must be an int >= {low}, got {value!r}")
+
+
 def _positive_int(owner: str, name: str, value: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{owner}.{name} must be an int >= 1, got {value!r}")
+    _int_at_least(owner, name, value, 1)
 
 
 @dataclass(frozen=True)
@@ -272,9 +276,7 @@ class HitTrainConfig:
         ):
             raise ValueError(f"{owner}.negative_weight must be > 0, got {self.negative_weight!r}")
         for name in ("augment_copies", "mix_copies", "overlay_copies", "jitter_frames", "seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"{owner}.{name} must be an int >= 0, got {value!r}")
+            _int_at_least(owner, name, getattr(self, name), 0)
         for name in ("learning_rate", "weight_decay"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
